@@ -83,6 +83,9 @@ class Scale:
     biaxial_nx : square periodic cells of ``biaxial`` (seven loads each).
     perturb_bases, perturb_per_base : packings of the largest ``iso-periodic``
         size that are disturbed, and disturbances per packing.
+    biaxial_pressure_nx : square blocks of ``biaxial-pressure`` (None: as biaxial_nx). The
+        free-boundary blocks are the costly part of a run (their LP is nearly degenerate on the
+        perimeter, so the interior-point method often hands over to HiGHS, ~n² in time).
     boundary_layer : width (a) of the layer discarded from fig. 3's p(f)
         (distance of a contact midpoint from the perimeter).
     periodic_min_nx : smallest periodic side used in a limit (smaller cells
@@ -98,6 +101,7 @@ class Scale:
     biaxial_samples: int
     perturb_bases: int
     perturb_per_base: int
+    biaxial_pressure_nx: tuple | None = None
     boundary_layer: float = 5.0
     periodic_min_nx: int = 40
     alpha: float = 0.01
@@ -113,6 +117,7 @@ class Scale:
         d = asdict(self)
         d["periodic_cells"] = [f"{a}x{b}" for a, b in map(square_cell, self.periodic_nx)]
         d["biaxial_cells"] = [f"{a}x{b}" for a, b in map(square_cell, self.biaxial_nx)]
+        d["biaxial_pressure_blocks"] = [f"{a}x{b}" for a, b in map(square_cell, self.biaxial_pressure_nx or self.biaxial_nx)]
         return d
 
 
@@ -127,7 +132,7 @@ SCALES = {
                      perturb_per_base=4, boundary_layer=5.0),
     "paper": Scale("paper", hex_p=(10, 20, 30, 40, 50, 60), hex_samples=32, periodic_nx=(40, 56, 72, 88, 96),
                    periodic_samples=32, biaxial_nx=(40, 56, 80, 104), biaxial_samples=4, perturb_bases=8,
-                   perturb_per_base=4, boundary_layer=5.0),
+                   perturb_per_base=4, biaxial_pressure_nx=(40, 56, 72), boundary_layer=5.0),
 }
 
 
@@ -160,7 +165,7 @@ def campaign_specs(scale) -> dict:
         # the same loads on square blocks with a free boundary under the imposed stress: no closed lattice
         # lines (no row cap), at the price of a boundary layer (strains from eq. 7, extrapolated in 1/L)
         "biaxial-pressure": {"name": f"reproduce-{sc.name}-biaxial-pressure", "samples": sc.biaxial_samples,
-                             "bc": ["pressure"], "rectangle": cells(sc.biaxial_nx),
+                             "bc": ["pressure"], "rectangle": cells(sc.biaxial_pressure_nx or sc.biaxial_nx),
                              "stress": [list(s) for s in biaxial_loads()], **common},
     }
 

@@ -426,6 +426,7 @@ def _pcgls(A, AT, prec, b, x, scale, maxiter=100):
     z = prec(sv)
     pdir = z
     gamma = float(sv @ z)
+    stale = 0
     for _ in range(maxiter):
         if best < 1e-15 or gamma <= 0.0:
             break
@@ -437,10 +438,14 @@ def _pcgls(A, AT, prec, b, x, scale, maxiter=100):
         x = x + alpha * pdir
         r = r - alpha * q
         err = float(np.max(np.abs(b - A(x)) / scale, initial=0.0))   # the true residual decides
-        if err < best:
-            best_x, best = x, err
-        elif err > 10 * best:
-            break
+        if err < 0.99 * best:
+            best_x, best, stale = x, err, 0
+        else:
+            if err < best:
+                best_x, best = x, err
+            stale += 1
+            if err > 10 * best or stale >= 5:  # diverging, or stagnant: an inconsistent system's least squares
+                break
         sv = AT(r)
         z = prec(sv)
         gamma_new = float(sv @ z)
@@ -531,15 +536,27 @@ def _exact_gram(problem, idx, U0, backend):
         dU = w * (GcT @ y)
     finally:
         gram.free()
-    if not (f_err <= EXACT_RESIDUAL_MAX and u_err <= EXACT_RESIDUAL_MAX):
+    if u_err > EXACT_RESIDUAL_MAX:
         return None  # the Gram matrix was too ill-conditioned for its factor to converge: SuperLU decides
+    # The closure G_C U = h0_C is consistent whenever M is positive definite, so its convergence shows
+    # that the factor is good enough; forces that still leave a residual are then the least-squares
+    # answer of an inconsistent G_Cᵀ f = F (C does not carry the load: a wrong set, which the
+    # certificate rejects and repair_rounds mends), and SuperLU would only find the same answer slowly.
+    carried = f_err <= EXACT_RESIDUAL_MAX
+    if not carried:
+        # least squares reached when the normal residual G_C W (F − G_Cᵀ f) vanishes; if it does not,
+        # the factor was too poor for CGLS (corner struts, huge force ratios): SuperLU decides
+        nres = Gc @ (w * (F - GcT @ f))
+        if float(np.abs(nres).max()) > 1e-9 * max(float(np.abs(Gc @ (w * F)).max()), 1e-300):
+            return None
     force = np.zeros(problem.n_contacts)
     force[idx] = f
     U = U0 + dU
     if not (np.all(np.isfinite(force)) and np.all(np.isfinite(U))):
         return None
+    what = "" if carried else f"; the load is not carried by this set (least-squares residual {f_err:.2g})"
     return force, U, (f"exact solve on the active set (Cholesky of G_C G_Cᵀ, {gram.fac.name}; "
-                      "positive definite, so no self-stress)")
+                      f"positive definite, so no self-stress{what})")
 
 
 def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A", backend: str = "auto"):
@@ -583,3 +600,85 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
             return None, U0, out[1]
         return out
     return _exact_superlu(problem, idx, problem.G[idx], U0, permc_spec)
+
+
+# --------------------------------------------------------------------------- active-set repair
+
+def _row_disc(problem) -> np.ndarray:
+    """Disc of every unknown of U (−1 for the strain unknowns)."""
+    owner = np.full(problem.n_dof, -1, dtype=np.int64)
+    dd = problem.disc_dof
+    for c in (0, 1):
+        ok = dd[:, c] >= 0
+        owner[dd[ok, c]] = np.nonzero(ok)[0]
+    return owner
+
+
+def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = "auto"):
+    """Mend an active set that is almost right: yields ``(active, force, U, message)`` once per round.
+
+    A method that identifies C from an approximate optimum can misjudge the few
+    contacts whose force is far below the typical one (on a free boundary: short
+    chains with f ~ 1e-6 f_s, below an interior-point method's resolution) or
+    whose gap is far below the typical one. The exact solve on such a set then
+    leaves a residual, and this function iterates on the set, one exact solve
+    (one factorisation) per round, as a primal–dual active-set method does:
+
+    * contacts of C with a force ≤ 0 leave C, contacts outside C with a
+      negative gap (an interpenetration) enter it;
+    * if neither is found but equilibrium fails (the load is not carried), the
+      contacts outside C that touch the discs where the unbalanced force sits
+      enter C, nearest to closing first (1, 2, 4, … of them per round; all of
+      them when the residual sits on the strain unknowns).
+
+    ``force, U`` are the exact solution on ``active`` that failed its
+    certificate. The caller certifies each yielded solution and stops at the
+    first that passes; the rounds end early when a set repeats, when nothing
+    is left to change, or when a set carries a self-stress.
+    """
+    from ..solution import ACTIVE_RTOL
+    fs, hs = problem.force_scale, problem.gap_scale
+    G, h0, F = problem.G, problem.h0, problem.F
+    md = problem.n_dof - problem.n_strain
+    owner = None
+    active = np.asarray(active, dtype=bool).copy()
+    seen = {active.tobytes()}
+    take = 1
+    for r in range(rounds):
+        gap = h0 - G @ U
+        neg = active & (force <= ACTIVE_RTOL * fs)
+        pen = ~active & (gap < -1e-12 * hs)
+        if neg.any() or pen.any():
+            new = (active & ~neg) | pen
+        else:
+            res = F - G.T @ force
+            res_d = np.abs(res[:md]) / fs
+            res_e = np.abs(res[md:]) / max(float(np.abs(F[md:]).max(initial=0.0)), 1e-300)
+            worst = max(float(res_d.max(initial=0.0)), float(res_e.max(initial=0.0)))
+            if worst <= 1e-12:
+                return  # nothing to mend: the failure is elsewhere
+            out = ~active
+            if res_e.size and float(res_e.max()) >= worst:
+                pool = np.nonzero(out)[0]
+            else:
+                if owner is None:
+                    owner = _row_disc(problem)
+                bad_rows = np.nonzero(res_d > 1e-3 * worst)[0]
+                bad = np.zeros(problem.sample.n_discs, dtype=bool)
+                bad[owner[bad_rows]] = True
+                pool = np.nonzero(out & (bad[problem.contact_i] | bad[problem.contact_j]))[0]
+            if pool.size == 0:
+                return
+            pick = pool[np.argsort(gap[pool], kind="stable")[:take]]
+            take *= 2
+            new = active.copy()
+            new[pick] = True
+        key = new.tobytes()
+        if key in seen:
+            return
+        seen.add(key)
+        f1, U1, msg = exact_on_active_set(problem, new, U, backend=backend)
+        if f1 is None:
+            return
+        active, force, U = new, f1, U1
+        yield active, force, U, f"{msg}; active set mended in {r + 1} round(s)"

@@ -73,6 +73,11 @@ WARM_MU = 1e-1
 #: (measured: −25 % iterations for 5 % steps, +10 % to +100 % for the paper's seven biaxial loads).
 WARM_MAX_CHANGE = 0.1
 
+#: After the first active set found at μ < 1e-12 that fails its certificate (even once mended), at
+#: most this many more iterations: measured on the free-boundary blocks that fail, the primal residual has stalled by then
+#: (the rest of an 80-iteration budget only cost time before the HiGHS fallback).
+AFTER_FAIL_ITERATIONS = 10
+
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
 
@@ -166,17 +171,25 @@ class NormalEquations:
         de = np.linalg.solve(L.T, np.linalg.solve(L, rhs[self.md:] - B.T @ y))
         return np.concatenate([y - X @ de, de])
 
-    def solve(self, schur, D, rhs, refine: int = 1):
-        """Solve ``(Gᵀ D G) dU = rhs``: the regularised solve, then ``refine`` steps of iterative
+    def solve(self, schur, D, rhs, refine: int = 1, atol: float = 0.0):
+        """Solve ``(Gᵀ D G) dU = rhs``: the regularised solve, then up to ``refine`` steps of iterative
         refinement against the unregularised matrix (so that the regularisation does not leave a
-        primal residual ``R dU`` behind; along the nearly free motions it has no effect)."""
+        primal residual ``R dU`` behind; along the nearly free motions it has no effect).
+
+        The residual ``rhs − Gᵀ D G dU`` of this equation is exactly the primal residual that the
+        step leaves behind (Gᵀ df − r_p), so refinement stops once it is below ``atol`` (absolute,
+        scaled force units) or below 1e-15 of ``rhs``, whichever is larger."""
         dU = self.solve_regularised(schur, rhs)
         if refine:
             scale = max(float(np.abs(rhs).max()), 1e-300)
+            stop = max(1e-15 * scale, atol)
+            last = np.inf
             for _ in range(refine):
                 res = rhs - self.GT(D * self.G(dU))
-                if float(np.abs(res).max()) <= 1e-13 * scale:
+                err = float(np.abs(res).max())
+                if err <= stop or err > 0.5 * last:  # converged, or refinement no longer pays
                     break
+                last = err
                 dU = dU + self.solve_regularised(schur, res)
         return dU
 
@@ -313,6 +326,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     sol = None
     it = 0
     attempts = 0
+    first_fail = None
     last_cand = None
     last_msg = "iteration cap reached before the active set was clear"
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
@@ -321,6 +335,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
         p_scale[ne.md:] = max(float(np.abs(F[ne.md:]).max()), 1e-300)
     try:
         while it < max_iter:
+            if first_fail is not None and it - first_fail >= AFTER_FAIL_ITERATIONS:
+                break  # iterating on past a failed set rarely helps (the primal residual has stalled)
             it += 1
             mu = float(f @ s) / N
             r_p = F - ne.GT(f)
@@ -337,10 +353,13 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             if not factored:
                 break
 
+            # the primal error a direction may leave behind: well below the current primal residual
+            atol = 0.0
+
             def direction(r_c, refine, residuals=True):
                 rp, rd = (r_p, r_d) if residuals else (0.0, 0.0)
                 rhs = rp - ne.GT(r_c / s - D * rd)
-                dU = ne.solve(schur, D, rhs, refine)
+                dU = ne.solve(schur, D, rhs, refine, atol)
                 ds = rd - ne.G(dU)
                 df = (r_c - f * ds) / s
                 return df, dU, ds
@@ -398,8 +417,11 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 if sol.success:
                     return sol
                 last_msg = sol.message
+                if first_fail is None and mu_now < 1e-12:  # a set found early may just be premature
+                    first_fail = it
                 if attempts >= 4:
                     break
+
     finally:
         if bar is not None:
             bar.close()
