@@ -158,3 +158,43 @@ def test_io_roundtrip_recertifies(tmp_path):
     np.testing.assert_array_equal(back.force, sol.force)
     np.testing.assert_allclose(back.strain, sol.strain)
     assert fc.io.is_complete(path)
+
+
+@pytest.mark.parametrize(("bc", "make"), CASES, ids=CASE_IDS)
+def test_exact_solve_of_a_set_missing_a_contact_is_least_squares_and_repaired(bc, make):
+    """Drop one force-carrying contact from C*: the exact solve says the load is not carried (its forces
+    are the least-squares answer, with a residual), and the repair rounds bring back C* exactly."""
+    from forcechain.certificate import certify
+    from forcechain.solvers.finalize import exact_on_active_set, repair_rounds
+    ref = solve_ok(make(3), bc)
+    p = ref.problem
+    idx = np.nonzero(ref.active)[0]
+    drop = idx[np.argmax(ref.force[idx])]  # the strongest contact: its loss is never a rounding matter
+    wrong = ref.active.copy()
+    wrong[drop] = False
+    f1, U1, msg = exact_on_active_set(p, wrong, ref.U)
+    assert f1 is not None, msg
+    cert = certify(p, f1, U1, wrong)
+    assert not cert.ok and cert.equilibrium > 1e-6
+    if "Cholesky" in msg:
+        assert "not carried" in msg
+    for a2, f2, U2, msg2 in repair_rounds(p, wrong, f1, U1):
+        if certify(p, f2, U2, a2).ok and not (a2 & (f2 <= 1e-9 * p.force_scale)).any():
+            break
+    else:
+        pytest.fail("repair_rounds did not mend a set missing one contact")
+    np.testing.assert_array_equal(a2, ref.active)
+    np.testing.assert_allclose(f2, ref.force, rtol=1e-8, atol=1e-10 * p.force_scale)
+    assert "mended" in msg2
+
+
+def test_progress_is_a_front_door_option(capsys):
+    """progress= reaches the methods that report progress and is ignored by HiGHS (no error, same answer)."""
+    p = fc.assemble(fc.periodic_cell(16, 16, seed=2), "periodic")  # 768 contacts: below AUTO_IPM_MIN_CONTACTS
+    a = fc.solve(p, method="highs-ds", progress=False)
+    b = fc.solve(p, method="auto", progress=False)  # small: auto still picks HiGHS
+    c = fc.solve(p, method="ipm", progress=False)
+    assert a.success and b.success and c.success
+    assert b.method == "highs-ds"
+    np.testing.assert_array_equal(a.active, c.active)
+    assert "ipm" not in capsys.readouterr().err

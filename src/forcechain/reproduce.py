@@ -261,10 +261,7 @@ def _perturb_one(args):
         t0 = time.perf_counter()
         try:
             prob = assemble(s.with_delta(delta), "periodic", tuple(base["stress"]))
-            try:
-                sol = solve(prob, method=method, progress=False)  # no per-solve bars inside the workers
-            except InputError:  # a method without a progress option
-                sol = solve(prob, method=method)
+            sol = solve(prob, method=method, progress=False)  # no per-solve bars inside the workers
             sol.raise_for_status()
         except _SolverError as exc:  # one failed disturbance is reported, not fatal (it is retried on the next run)
             return {"failed": f"{Path(path).name} disturbance {k}: {exc}"}

@@ -144,7 +144,9 @@ def run_task(task: Task) -> dict:
             _test_hook(task)
             sample = build(task.kind, task.dims, alpha=task.alpha, seed=task.seed_sequence())
             problem = assemble(sample, task.bc, task.stress)
-            sol = solve(problem, method=task.method, tol=task.tol, **dict(task.options))
+            opts = dict(task.options)
+            opts.setdefault("progress", False)  # no per-solve bars inside the workers: the campaign has its own
+            sol = solve(problem, method=task.method, tol=task.tol, **opts)
         except Exception as exc:  # noqa: BLE001 - recorded, the campaign goes on
             err = exc
             tb = traceback.format_exc()

@@ -56,7 +56,7 @@ def available_methods() -> list[str]:
     return ["auto", *METHODS]
 
 
-def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, **options):
+def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, progress=None, **options):
     """Solve ``problem`` with ``method`` and return a certified :class:`Solution`.
 
     Parameters
@@ -66,6 +66,8 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, **opti
         (HiGHS below AUTO_IPM_MIN_CONTACTS contacts), falling back to HiGHS dual simplex when
         the ipm certificate fails (the message says so).
     tol : tolerance of every relative certificate residual.
+    progress : True, False or None (a bar once a solve takes a few seconds), passed to the methods
+        that report progress (ipm, viscous) and ignored by the others (HiGHS prints nothing).
     options : method-specific keywords (an unknown keyword is an error).
     """
     name = DEFAULT_METHOD if method == "auto" else method
@@ -87,6 +89,8 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, **opti
         inspect.signature(sig_func).bind(problem, tol=tol, **options)
     except TypeError as exc:
         raise InputError(f"method {name!r} does not take these options {sorted(options)}: {exc}") from None
+    if progress is not None and "progress" in inspect.signature(sig_func).parameters:
+        options = {**options, "progress": progress}
     sol = func(problem, tol=tol, **options)
     if method == "auto" and name != AUTO_FALLBACK and not sol.success:
         import dataclasses

@@ -604,16 +604,6 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
 
 # --------------------------------------------------------------------------- active-set repair
 
-def _row_disc(problem) -> np.ndarray:
-    """Disc of every unknown of U (−1 for the strain unknowns)."""
-    owner = np.full(problem.n_dof, -1, dtype=np.int64)
-    dd = problem.disc_dof
-    for c in (0, 1):
-        ok = dd[:, c] >= 0
-        owner[dd[ok, c]] = np.nonzero(ok)[0]
-    return owner
-
-
 def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = "auto"):
     """Mend an active set that is almost right: yields ``(active, force, U, message)`` once per round.
 
@@ -624,12 +614,12 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     leaves a residual, and this function iterates on the set, one exact solve
     (one factorisation) per round, as a primal–dual active-set method does:
 
-    * contacts of C with a force ≤ 0 leave C, contacts outside C with a
-      negative gap (an interpenetration) enter it;
-    * if neither is found but equilibrium fails (the load is not carried), the
-      contacts outside C that touch the discs where the unbalanced force sits
-      enter C, nearest to closing first (1, 2, 4, … of them per round; all of
-      them when the residual sits on the strain unknowns).
+    * if equilibrium fails (the load is not carried by C), the contacts that
+      close first along the mechanism left by C (the least-squares residual r,
+      moved along as in the ratio test of the primal simplex) enter C: 1, 2,
+      4, … of them per round;
+    * otherwise contacts of C with a force ≤ 0 leave C and contacts outside C
+      with a negative gap (an interpenetration) enter it.
 
     ``force, U`` are the exact solution on ``active`` that failed its
     certificate. The caller certifies each yielded solution and stops at the
@@ -640,39 +630,35 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     fs, hs = problem.force_scale, problem.gap_scale
     G, h0, F = problem.G, problem.h0, problem.F
     md = problem.n_dof - problem.n_strain
-    owner = None
     active = np.asarray(active, dtype=bool).copy()
     seen = {active.tobytes()}
     take = 1
     for r in range(rounds):
         gap = h0 - G @ U
-        neg = active & (force <= ACTIVE_RTOL * fs)
-        pen = ~active & (gap < -1e-12 * hs)
-        if neg.any() or pen.any():
-            new = (active & ~neg) | pen
-        else:
-            res = F - G.T @ force
-            res_d = np.abs(res[:md]) / fs
-            res_e = np.abs(res[md:]) / max(float(np.abs(F[md:]).max(initial=0.0)), 1e-300)
-            worst = max(float(res_d.max(initial=0.0)), float(res_e.max(initial=0.0)))
-            if worst <= 1e-12:
-                return  # nothing to mend: the failure is elsewhere
-            out = ~active
-            if res_e.size and float(res_e.max()) >= worst:
-                pool = np.nonzero(out)[0]
-            else:
-                if owner is None:
-                    owner = _row_disc(problem)
-                bad_rows = np.nonzero(res_d > 1e-3 * worst)[0]
-                bad = np.zeros(problem.sample.n_discs, dtype=bool)
-                bad[owner[bad_rows]] = True
-                pool = np.nonzero(out & (bad[problem.contact_i] | bad[problem.contact_j]))[0]
+        res = F - G.T @ force
+        res_d = np.abs(res[:md]) / fs
+        res_e = np.abs(res[md:]) / max(float(np.abs(F[md:]).max(initial=0.0)), 1e-300)
+        worst = max(float(res_d.max(initial=0.0)), float(res_e.max(initial=0.0)))
+        if worst > 1e-10:
+            # the load is not carried. The least-squares residual r = F − G_Cᵀ f is a mechanism of C
+            # (G_C r = 0 by the normal equations) along which the load does work F·r = |r|² > 0: the
+            # primal simplex ratio test along it names the contact that closes first and so must
+            # take up force, the first of t_l = gap_l / (G r)_l over (G r)_l > 0
+            rate = G @ res
+            pool = np.nonzero(~active & (rate > 0))[0]
             if pool.size == 0:
                 return
-            pick = pool[np.argsort(gap[pool], kind="stable")[:take]]
+            t_close = np.maximum(gap[pool], 1e-13 * hs) / rate[pool]  # ties of closed contacts: fastest first
+            pick = pool[np.argsort(t_close, kind="stable")[:take]]
             take *= 2
             new = active.copy()
             new[pick] = True
+        else:
+            neg = active & (force <= ACTIVE_RTOL * fs)
+            pen = ~active & (gap < -1e-12 * hs)
+            if not (neg.any() or pen.any()):
+                return  # nothing to mend: the failure is elsewhere
+            new = (active & ~neg) | pen
         key = new.tobytes()
         if key in seen:
             return

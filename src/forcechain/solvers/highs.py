@@ -112,6 +112,8 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
             return Solution(problem, f1, U1, active, name, "optimal", f"{what}; {msg}; certified",
                             cert, time.perf_counter() - t0, iterations, version, trajectory)
         for a2, f2, U2, msg2 in repair_rounds(problem, active, f1, U1):
+            if (a2 & (f2 <= ACTIVE_RTOL * fs)).any():
+                continue  # certified perhaps, but with closed contacts that carry no force: drop them first
             cert2 = certify(problem, f2, U2, a2, tol, self_stress_free=True)
             if cert2.ok:
                 return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}; certified",
