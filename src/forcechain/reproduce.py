@@ -189,20 +189,36 @@ def _quiet_warnings():
 
 
 def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) -> dict:
-    """Run (or resume) the campaigns of ``scale`` into ``OUT/store/<name>``; returns name → summary DataFrame."""
+    """Run (or resume) the campaigns of ``scale`` into ``OUT/store/<name>``; returns name → summary DataFrame.
+
+    The campaigns run at the same time on one Dask client (a local cluster of ``workers``
+    processes, or the scheduler at ``scheduler``), so that a campaign's slowest last samples
+    do not leave the other workers idle.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
     from .campaign import load_spec
+    from .campaign.executor import cluster
     run_campaign, load_summary = _campaign_api()
     out = Path(out)
     frames = {}
     missing = {}
-    for name, d in campaign_specs(scale).items():
-        store = out / "store" / name
-        with warnings.catch_warnings():
-            _quiet_warnings()
-            spec = load_spec(d, source=f"reproduce {name}")
+    specs = {}
+    with warnings.catch_warnings():
+        _quiet_warnings()
+        for name, d in campaign_specs(scale).items():
+            specs[name] = load_spec(d, source=f"reproduce {name}")
             if progress:
-                print(f"forcechain reproduce: campaign {name}: {spec.n_tasks} samples → {store}", file=sys.stderr)
-            run_campaign(spec, store, workers=None if scheduler else workers, scheduler=scheduler, progress=progress)
+                print(f"forcechain reproduce: campaign {name}: {specs[name].n_tasks} samples → "
+                      f"{out / 'store' / name}", file=sys.stderr)
+        with cluster(None if scheduler else workers, scheduler, progress) as client, \
+                ThreadPoolExecutor(len(specs), thread_name_prefix="campaign") as pool:
+            running = [pool.submit(run_campaign, spec, out / "store" / name, scheduler=client, progress=progress)
+                       for name, spec in specs.items()]
+            for fut in running:
+                fut.result()
+    for name, spec in specs.items():
+        store = out / "store" / name
         df = load_summary(store)
         if len(df) == 0:
             raise SolverError(f"campaign {name}: no sample finished (see {store}/failures)")

@@ -134,6 +134,20 @@ def _client(workers, scheduler, n_pending: int, progress: bool):
         cluster.close()
 
 
+@contextmanager
+def cluster(workers: int | None = None, scheduler: str | None = None, progress: bool = True):
+    """A Dask client to share between campaigns: ``with cluster(2) as client: run_campaign(..., scheduler=client)``.
+
+    A local cluster of ``workers`` processes (default: the cores), or a client of the scheduler at
+    address ``scheduler``; closed on exit. Campaigns run at the same time on one client share its
+    workers, so the slow last tasks of one campaign do not leave the others' workers idle.
+    """
+    if workers is not None and scheduler is not None:
+        raise InputError("give either --workers (local cluster) or --scheduler (existing cluster), not both")
+    with _client(workers, scheduler, n_pending=workers or default_workers(), progress=progress) as (client, _):
+        yield client
+
+
 def _worker_version():
     from forcechain import __version__
     return __version__
