@@ -490,6 +490,17 @@ SCHUR_COND_MAX = 1e8
 EXACT_RESIDUAL_MAX = 1e-9
 
 
+#: A least-squares residual of the forces below this may be the rounding of an ill-conditioned
+#: G_C rather than a set that does not carry the load: the bordered LU decides. Measured on two
+#: periodic 96×110 cells of the paper-scale run: CGLS stalled at 4.2e-8 on a right set (certified
+#: after the LU, 77 s, instead of a 380 s HiGHS fall-back) and at 3e-7 on a set 7 contacts off
+#: (the LU detour only cost time there) ...
+NEAR_CARRIED = 1e-7
+#: ... when the set is small enough for it (SuperLU on the bordered matrix: ~10 s at 10⁴ active
+#: contacts, ~500 s at 10⁵).
+BORDERED_MAX_CONTACTS = 30000
+
+
 def _exact_gram(problem, idx, U0, backend):
     """Contact-space solve; (f, U, message), ("self-stress", message), or None (caller uses SuperLU)."""
     Gc = problem.G[idx].tocsr()
@@ -543,6 +554,8 @@ def _exact_gram(problem, idx, U0, backend):
     # answer of an inconsistent G_Cᵀ f = F (C does not carry the load: a wrong set, which the
     # certificate rejects and repair_rounds mends), and SuperLU would only find the same answer slowly.
     carried = f_err <= EXACT_RESIDUAL_MAX
+    if not carried and f_err < NEAR_CARRIED and k <= BORDERED_MAX_CONTACTS:
+        return None  # within reach of rounding of cond(G_C): the bordered LU (direct, not squared) decides
     if not carried:
         # least squares reached when the normal residual G_C W (F − G_Cᵀ f) vanishes; if it does not,
         # the factor was too poor for CGLS (corner struts, huge force ratios): SuperLU decides
