@@ -134,6 +134,16 @@ def _client(workers, scheduler, n_pending: int, progress: bool):
         cluster.close()
 
 
+def _check_executor(workers, scheduler) -> None:
+    """The one check of ``workers``/``scheduler`` shared by :func:`cluster` and :func:`run_campaign`."""
+    if workers is not None and scheduler is not None:
+        raise InputError("give either --workers (local cluster) or --scheduler (existing cluster), not both")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"--workers {workers!r} must be an integer ≥ 1")
+    if isinstance(scheduler, str) and not scheduler.strip():
+        raise InputError("--scheduler is empty: give an address such as tcp://127.0.0.1:8786")
+
+
 @contextmanager
 def cluster(workers: int | None = None, scheduler: str | None = None, progress: bool = True):
     """A Dask client to share between campaigns: ``with cluster(2) as client: run_campaign(..., scheduler=client)``.
@@ -142,8 +152,7 @@ def cluster(workers: int | None = None, scheduler: str | None = None, progress: 
     address ``scheduler``; closed on exit. Campaigns run at the same time on one client share its
     workers, so the slow last tasks of one campaign do not leave the others' workers idle.
     """
-    if workers is not None and scheduler is not None:
-        raise InputError("give either --workers (local cluster) or --scheduler (existing cluster), not both")
+    _check_executor(workers, scheduler)
     with _client(workers, scheduler, n_pending=workers or default_workers(), progress=progress) as (client, _):
         yield client
 
@@ -243,12 +252,7 @@ def run_campaign(spec, store, workers: int | None = None, scheduler: str | None 
     """
     t0 = time.monotonic()
     spec = load_spec(spec)
-    if workers is not None and scheduler is not None:
-        raise InputError("give either --workers (local cluster) or --scheduler (existing cluster), not both")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"--workers {workers!r} must be an integer ≥ 1")
-    if isinstance(scheduler, str) and not scheduler.strip():
-        raise InputError("--scheduler is empty: give an address such as tcp://127.0.0.1:8786")
+    _check_executor(workers, scheduler)
     tasks = expand_tasks(spec)
     st = Store(store)
     n_done = n_failed = n_lost = 0
