@@ -104,19 +104,127 @@ def test_size_table_names_a_missing_column():
 
 # --------------------------------------------------------------------------- force density and tail
 
+def _gamma_tail(k=2.5, gam=1.28):
+    """A gamma density γ^k/Γ(k) f^(k−1) e^(−γf): its tail is exactly C f^β e^(−γf), C = γ^k/Γ(k), β = k − 1."""
+    return gam ** k / math.gamma(k), k - 1.0, gam
+
+
 def test_tail_fit_recovers_a_gamma_density():
-    # p(f) = γ^k / Γ(k) f^(k−1) e^(−γ f) with k − 1 = 1.5 and γ = 1.28: the paper's tail form, normalised
-    k, gam = 2.5, 1.28
-    f = rng(4).gamma(k, 1.0 / gam, size=400_000)
+    # k − 1 = 1.5 and γ = 1.28: the paper's tail form, normalised
+    C, beta, gam = _gamma_tail()
+    f = rng(4).gamma(beta + 1, 1.0 / gam, size=400_000)
     d = fo.force_density(f, bins=80, range=(0, 12))
     assert np.sum(d.density * np.diff(d.edges)) == pytest.approx(1.0, abs=1e-3)
     t = fo.fit_tail(d, fmin=2.0)
-    amp = gam ** k / math.gamma(k)
-    assert abs(t.exponent - 1.5) < 4 * t.exponent_err and t.exponent_err < 0.1
-    assert abs(t.rate - 1.28) < 4 * t.rate_err
-    assert abs(t.amplitude - amp) < 4 * t.amplitude_err
+    assert abs(t.exponent - beta) < 4 * t.exponent_err and t.exponent_err < 0.1
+    assert abs(t.rate - gam) < 4 * t.rate_err
+    assert abs(t.amplitude - C) < 4 * t.amplitude_err
+    # independent draws: Poisson counts, χ²/dof ≈ 1 (dof ≈ 50, so within ±0.6)
+    assert 0.4 < t.dispersion < 1.6 and not t.exponent_fixed
+    # β and γ are nearly degenerate along the tail
+    assert t.beta_gamma_correlation > 0.9
     # the paper's (unnormalised) curve is not this density: its χ² is far worse than the fit's
     assert t.paper_chi2 > 10 * max(t.chi2, 1.0)
+
+
+def test_tail_fit_is_unbiased_and_its_errors_cover_the_truth():
+    # 100 draws of 1.2·10⁴ tail forces (about the number of distinct tail values of the paper's 96×110 cells, since
+    # forces repeat along chains): a least-squares fit of ln(counts) is off by −0.10 in β here (6 standard errors
+    # of the mean below), the likelihood by < 0.02
+    C, beta, gam = _gamma_tail()
+    g = rng(11)
+    est, err = [], []
+    for _ in range(100):
+        t = fo.fit_tail(fo.force_density(g.gamma(beta + 1, 1.0 / gam, size=30_000), bins=60, range=(0, 10)))
+        est.append([t.amplitude, t.exponent, t.rate])
+        err.append([t.amplitude_err, t.exponent_err, t.rate_err])
+    est, err = np.array(est), np.array(err)
+    truth = np.array([C, beta, gam])
+    sem = est.std(axis=0, ddof=1) / np.sqrt(len(est))
+    assert np.all(np.abs(est.mean(axis=0) - truth) < 3 * sem), (est.mean(axis=0), truth, sem)
+    pulls = (est - truth) / err
+    assert np.all((0.6 < pulls.std(axis=0)) & (pulls.std(axis=0) < 1.5)), pulls.std(axis=0)
+
+
+def test_tail_fit_with_the_exponent_fixed():
+    C, beta, gam = _gamma_tail()
+    d = fo.force_density(rng(5).gamma(beta + 1, 1.0 / gam, size=400_000), bins=80, range=(0, 12))
+    free = fo.fit_tail(d)
+    t = fo.fit_tail(d, exponent=beta)
+    assert t.exponent == beta and t.exponent_err == 0.0 and t.exponent_fixed
+    assert np.all(t.cov[1] == 0) and np.all(t.cov[:, 1] == 0) and np.isnan(t.beta_gamma_correlation)
+    assert abs(t.rate - gam) < 4 * t.rate_err and abs(t.amplitude - C) < 4 * t.amplitude_err
+    # the degeneracy lifted: γ is pinned several times better than with β free
+    assert t.rate_err < free.rate_err / 3
+    # a wrong exponent is compensated by γ along the ridge, and fits worse
+    wrong = fo.fit_tail(d, exponent=1.0)
+    assert wrong.rate < gam - 10 * t.rate_err
+    assert wrong.dispersion > 3 * t.dispersion
+
+
+def _tail_samples(n_samples, n_values, repeat, seed):
+    C, beta, gam = _gamma_tail()
+    g = rng(seed)
+    return [np.repeat(g.gamma(beta + 1, 1.0 / gam, size=n_values), repeat) for _ in range(n_samples)]
+
+
+@pytest.mark.parametrize("repeat", [1, 4])
+def test_bootstrap_errors_grow_as_the_root_of_the_repetition(repeat):
+    # every force repeated 4 times (a straight chain carries one force through several contacts): the counts
+    # have 4 × the Poisson variance, so the sample-to-sample errors are √4 = 2 × the likelihood's
+    samples = _tail_samples(40, 20_000 // repeat, repeat, seed=7 + repeat)
+    b = fo.bootstrap_tail(samples, bins=60, range=(0, 10), n_boot=200, seed=3)
+    ratio = b.poisson_ratio[[1, 2]]  # β, γ
+    assert np.all((0.7 * np.sqrt(repeat) < ratio) & (ratio < 1.4 * np.sqrt(repeat))), ratio
+    # the quasi-Poisson dispersion of the pooled fit sees the repetition too
+    assert 0.5 * repeat < b.fit.dispersion < 1.6 * repeat
+    assert b.n_failed == 0 and b.replicates.shape == (200, 3)
+    # the pooled fit is fit_tail on the pooled histogram, and the truth is within the bootstrap errors
+    ref = fo.fit_tail(fo.force_density(np.concatenate(samples), bins=60, range=(0, 10)))
+    assert b.fit.rate == pytest.approx(ref.rate, rel=1e-9) and b.fit.exponent == pytest.approx(ref.exponent, rel=1e-9)
+    _, beta, gam = _gamma_tail()
+    assert abs(b.fit.exponent - beta) < 4 * b.exponent_err and abs(b.fit.rate - gam) < 4 * b.rate_err
+    t = b.fit_with_errors()
+    assert t.rate_err == pytest.approx(b.rate_err) and t.error_source.startswith("bootstrap over 40 samples")
+
+
+def test_bootstrap_with_the_exponent_fixed_and_strata():
+    samples = _tail_samples(12, 10_000, 1, seed=21)
+    b = fo.bootstrap_tail(samples, bins=60, range=(0, 10), exponent=1.5, n_boot=100, seed=1,
+                          strata=["a"] * 6 + ["b"] * 6)
+    assert b.fit.exponent == 1.5 and b.exponent_err == 0.0 and np.isnan(b.beta_gamma_correlation)
+    assert b.rate_err > 0 and b.strata == {"a": 6, "b": 6}
+    again = fo.bootstrap_tail(samples, bins=60, range=(0, 10), exponent=1.5, n_boot=100, seed=1,
+                              strata=["a"] * 6 + ["b"] * 6)
+    assert np.array_equal(again.replicates, b.replicates)  # seeded
+
+
+def test_tail_fit_refuses_too_few_forces():
+    with pytest.raises(InputError, match="tail f ≥ 2"):
+        fo.fit_tail(fo.force_density(np.array([0.1, 0.2, 3.0]), bins=10, range=(0, 5)))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"exponent": float("nan")}, r"exponent = nan must be a finite number"),
+    ({"fmin": 0.0}, r"fmin = 0.0 must be a positive force"),
+])
+def test_tail_fit_names_a_bad_argument(kwargs, match):
+    d = fo.force_density(rng(1).gamma(2.5, 1 / 1.28, size=10_000), bins=40, range=(0, 10))
+    with pytest.raises(InputError, match=match):
+        fo.fit_tail(d, **kwargs)
+
+
+@pytest.mark.parametrize("n_samples, kwargs, match", [
+    (1, {}, r"holds 1 sample\(s\): the bootstrap resamples whole samples"),
+    (4, {"n_boot": 1}, r"n_boot = 1 must be an integer ≥ 2"),
+    (4, {"strata": ["a", "b"]}, r"strata has 2 labels for 4 samples"),
+    (4, {"strata": ["a", "a", "a", "b"]}, r"stratum 'b' has 1 sample: the bootstrap cannot resample it"),
+    (4, {"unit": -1.0}, r"unit = -1.0 must be a positive force"),
+])
+def test_bootstrap_tail_names_a_bad_argument(n_samples, kwargs, match):
+    samples = _tail_samples(n_samples, 2000, 1, seed=2)
+    with pytest.raises(InputError, match=match):
+        fo.bootstrap_tail(samples, bins=40, range=(0, 10), **kwargs)
 
 
 def test_force_density_norm_and_units():
@@ -124,11 +232,6 @@ def test_force_density_norm_and_units():
     d = fo.force_density(f, unit=0.5, bins=[0, 2, 4, 6], norm=8)
     assert d.counts.tolist() == [1, 2, 1]
     assert np.allclose(d.density, np.array([1, 2, 1]) / (8 * 2))
-
-
-def test_tail_fit_refuses_too_few_forces():
-    with pytest.raises(InputError, match="tail f ≥ 2"):
-        fo.fit_tail(fo.force_density(np.array([0.1, 0.2, 3.0]), bins=10, range=(0, 5)))
 
 
 def test_distance_from_boundary_of_a_hexagon_counts_rows():

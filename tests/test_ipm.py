@@ -111,7 +111,7 @@ def test_exact_solve_backends_and_bordered_form_agree(highs_solutions, cid, back
     p = ref.problem
     U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(3).standard_normal(p.n_dof)
     f, U, msg = exact_on_active_set(p, ref.active, U0, backend=backend)
-    assert f is not None and "positive definite" in msg
+    assert f is not None and ("positive definite" in msg or "inertia" in msg)
     idx = np.nonzero(ref.active)[0]
     f_b, U_b, msg_b = finalize._exact_superlu(p, idx, p.G[idx], U0, "MMD_AT_PLUS_A")
     assert "SuperLU" in msg_b
@@ -121,6 +121,35 @@ def test_exact_solve_backends_and_bordered_form_agree(highs_solutions, cid, back
     for UU in (U, U_b):
         np.testing.assert_allclose((p.h0 - p.G @ UU)[idx], 0.0, atol=1e-12 * p.gap_scale)
     np.testing.assert_allclose(p.G.T @ f, p.F, atol=1e-11 * max(p.force_scale, np.abs(p.F).max()))
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="the bordered LDLᵀ needs MKL PARDISO")
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-rect", "walls-hex", "pressure-rect", "pressure-hex"])
+def test_bordered_ldl_gives_highs_forces_proves_the_rank_and_solves_least_squares(highs_solutions, cid):
+    """The bordered LDLᵀ (PARDISO, discs first) gives HiGHS's forces and a U closing C, with a clean
+    factorisation of inertia (m, k); on a set missing its strongest contact it says that the load is not
+    carried and gives the least-squares forces of the bordered SuperLU (compared without strain rows,
+    where the two weight the equations alike)."""
+    ref = highs_solutions[cid, 1]
+    p = ref.problem
+    idx = np.nonzero(ref.active)[0]
+    U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(5).standard_normal(p.n_dof)
+    f, U, msg = finalize._exact_bordered_ldl(p, idx, U0)
+    assert f"inertia ({p.n_dof}, {idx.size})" in msg and "not carried" not in msg
+    np.testing.assert_allclose(f, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+    np.testing.assert_allclose((p.h0 - p.G @ U)[idx], 0.0, atol=1e-12 * p.gap_scale)
+    wrong = idx[idx != idx[np.argmax(ref.force[idx])]]
+    out = finalize._exact_bordered_ldl(p, wrong, ref.U)
+    if out is None:
+        assert p.n_strain  # no three rows J leaving G_d's others independent: the other routes decide
+        return
+    f_l, _, msg_l = out
+    assert "not carried" in msg_l
+    res = np.abs(p.F - p.G.T @ f_l)[:p.n_dof - p.n_strain].max() / p.force_scale
+    assert res > 1e-6
+    if not p.n_strain:  # unweighted, the bordered SuperLU solves the same least-squares problem
+        f_s, _, _ = finalize._exact_superlu(p, wrong, p.G[wrong], ref.U, "MMD_AT_PLUS_A")
+        np.testing.assert_allclose(f_l, f_s, rtol=1e-7, atol=1e-9 * p.force_scale)
 
 
 def test_exact_solve_detects_a_self_stress(highs_solutions):
@@ -249,6 +278,17 @@ def test_paper_scale_cell_agrees_with_highs():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p = fc.assemble(fc.periodic_cell(112, 112, seed=1), "periodic")
+    ref = fc.solve(p, method="highs-ds").raise_for_status()
+    sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
+    _agree(ref, sol)
+
+
+@pytest.mark.validation
+def test_walls_hexagon_whose_final_set_drops_a_weak_structure_is_certified():
+    """Walls hexagon p = 40, seed 1: the interior point's last sets miss a weak structure (12 contacts of
+    2e-4 f_s) that its sets at μ ≈ 1e-7 had; the replay of those sets and the U-only mending give HiGHS's
+    solution (before session 3 this sample failed under ipm and fell back to HiGHS)."""
+    p = fc.assemble(fc.hexagon(40, seed=1), "walls")
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     _agree(ref, sol)

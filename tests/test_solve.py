@@ -198,3 +198,27 @@ def test_progress_is_a_front_door_option(capsys):
     assert b.method == "highs-ds"
     np.testing.assert_array_equal(a.active, c.active)
     assert "ipm" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("bc", "make"), CASES, ids=CASE_IDS)
+def test_right_set_with_overlapping_U_is_mended_without_changing_the_set(bc, make):
+    """U is not unique on C*: from a displacement field off by noise of 1e-3 h_s (as an interior point's), the
+    exact solve closes C* but leaves open contacts overlapping (its minimum-norm correction keeps U's motions
+    along the mechanisms of C*); the repair rounds close those as constraints on U only and certify C* with
+    its forces unchanged (3–5 rounds on the five cases)."""
+    from forcechain.certificate import certify
+    from forcechain.solvers.finalize import exact_on_active_set, repair_rounds
+    ref = solve_ok(make(4), bc)
+    p = ref.problem
+    U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(11).standard_normal(p.n_dof)
+    f1, U1, msg = exact_on_active_set(p, ref.active, U0)
+    cert = certify(p, f1, U1, ref.active)
+    assert not cert.ok and cert.most_negative_gap > 1e-6 and cert.equilibrium < 1e-12
+    for a2, f2, U2, msg2 in repair_rounds(p, ref.active, f1, U1):
+        if certify(p, f2, U2, a2).ok:
+            break
+    else:
+        pytest.fail("repair_rounds did not open the overlapping contacts")
+    np.testing.assert_array_equal(a2, ref.active)
+    np.testing.assert_array_equal(f2, f1)
+    assert "overlapping contact" in msg2

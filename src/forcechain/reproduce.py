@@ -55,10 +55,18 @@ PAPER = {
     "tail_amplitude": (0.92, None),
     "tail_exponent": (1.5, None),
     "tail_rate": (1.28, None),
+    "tail_amplitude_fixed_exponent": (0.92, None),  # fig. 3's fit, read with its β = 1.5 held fixed
+    "tail_rate_fixed_exponent": (1.28, None),
     "rve_length": (10.0, None),
 }
 #: A bounded BC's p(f) joins the tail fit when its χ²/bin against the periodic cells is at most this.
 TAIL_AGREEMENT = 2.0
+#: The tail fit with β held at the paper's value (C, β, γ are nearly degenerate; this pins γ).
+TAIL_FIXED_EXPONENT = 1.5
+#: Bootstrap of the tail fit over samples: replicates, seed, and the fewest samples per BC it needs.
+TAIL_BOOTSTRAP = 200
+TAIL_BOOTSTRAP_SEED = 20240501
+TAIL_BOOTSTRAP_MIN_SAMPLES = 4
 
 #: Largest separation (a) of the correlation functions (they decay within a few a; caps the pair count).
 CORRELATION_RMAX = 15.0
@@ -444,6 +452,7 @@ def analyse(frames, perturbations, scale) -> dict:
 
     # ---------------------------------------------------------------- fig. 3: p(f) in units of aP, boundary layer cut
     raw = {}  # bc -> (active forces / aP, their distance from the boundary)
+    raw_samples = {}  # bc -> [(forces / aP, distances) of each sample]: the tail bootstrap resamples samples
     hex_reads = {}
     sizes_used = {}
     for bc, dfb in (("walls", hexdf[hexdf["bc"] == "walls"]), ("pressure", hexdf[hexdf["bc"] == "pressure"]),
@@ -459,8 +468,10 @@ def analyse(frames, perturbations, scale) -> dict:
             fl.append(d["force"][d["active"]] / (d["spacing"] * P))
             dl.append(d["dist"][d["active"]])
         raw[bc] = (np.concatenate(fl), np.concatenate(dl))
+        raw_samples[bc] = list(zip(fl, dl))
     cut = sc.boundary_layer
     per_bc_forces = {bc: f[dd >= cut] for bc, (f, dd) in raw.items()}
+    per_bc_samples = {bc: [f[dd >= cut] for f, dd in v] for bc, v in raw_samples.items()}
     allf = np.concatenate(list(per_bc_forces.values()))
     fmax = float(np.quantile(allf, 0.99995)) if allf.size else 10.0
     rng_f = (0.0, max(8.0, fmax))
@@ -493,34 +504,102 @@ def analyse(frames, perturbations, scale) -> dict:
     dens_pool = fo.force_density(poolf, bins=bins, range=rng_f)
     res["data"]["pdf"]["pooled"] = dens_pool
     res["data"]["pdf"]["pooled_bcs"] = pooled_bcs
-    tails = {}
+    tails, tails_fixed, boots, boots_fixed = {}, {}, {}, {}
     for name, dens in (("pooled", dens_pool), *((bc, d) for bc, d in dens_bc.items())):
         try:
             tails[name] = fo.fit_tail(dens, fmin=2.0, min_count=5)
-        except InputError as exc:
+        except (InputError, SolverError) as exc:
             tails[name] = None
             res["data"][f"tail_error_{name}"] = str(exc)
-    tail = tails.get("pooled")
+    try:
+        tails_fixed["pooled"] = fo.fit_tail(dens_pool, fmin=2.0, min_count=5, exponent=TAIL_FIXED_EXPONENT)
+    except (InputError, SolverError) as exc:
+        res["data"]["tail_error_pooled_fixed_exponent"] = str(exc)
+    # errors from the scatter between samples (forces repeat along chains, so the counts are over-dispersed and the
+    # likelihood's errors too small): samples resampled within each BC, when every BC of the fit has enough of them
+    no_boot = {}
+    for name, bcs_ in (("pooled", pooled_bcs), ("periodic", ["periodic"])):
+        if tails.get(name) is None or any(bc not in per_bc_samples for bc in bcs_):
+            continue
+        if min(len(per_bc_samples[bc]) for bc in bcs_) < TAIL_BOOTSTRAP_MIN_SAMPLES:
+            no_boot[name] = f"fewer than {TAIL_BOOTSTRAP_MIN_SAMPLES} samples per BC for a bootstrap"
+            continue
+        samples_ = [f for bc in bcs_ for f in per_bc_samples[bc]]
+        strata_ = [bc for bc in bcs_ for _ in per_bc_samples[bc]]
+        jobs = [(boots, None)] + ([(boots_fixed, TAIL_FIXED_EXPONENT)] if name in tails_fixed else [])
+        for store, expo in jobs:
+            try:
+                store[name] = fo.bootstrap_tail(samples_, bins=bins, range=rng_f, fmin=2.0, min_count=5, exponent=expo,
+                                                n_boot=TAIL_BOOTSTRAP, seed=TAIL_BOOTSTRAP_SEED, strata=strata_)
+            except (InputError, SolverError) as exc:
+                no_boot[name] = f"the bootstrap failed: {exc}"
+
+    def _with_errors(fits_, boots_, name):
+        """The fit of ``name`` with the bootstrap's errors when there is one, and a phrase saying which."""
+        t_, b_ = fits_.get(name), boots_.get(name)
+        if t_ is None:
+            return None, None
+        if b_ is not None:
+            return b_.fit_with_errors(), (f"errors: bootstrap over the {b_.n_samples} samples ({b_.n_boot - b_.n_failed} "
+                                          "replicates, resampled within each BC)")
+        return t_, (f"errors: the fit's own ({t_.error_source}; no bootstrap over samples: "
+                    f"{no_boot.get(name, 'not run')}), likely too small as forces repeated along chains make the "
+                    "counts over-dispersed")
+
+    tail, err_note = _with_errors(tails, boots, "pooled")
+    tail_fixed, err_note_fixed = _with_errors(tails_fixed, boots_fixed, "pooled")
     res["data"]["tail"] = tail
     res["data"]["tails"] = tails
+    res["data"]["tail_fixed_exponent"] = tail_fixed
+    res["data"]["tail_bootstrap"] = boots
     tail_info = dict(n_forces=int(poolf.size), pooled_bcs=pooled_bcs, boundary_layer=cut, sizes=sizes_used,
+                     n_samples={bc: len(per_bc_samples[bc]) for bc in pooled_bcs}, errors=err_note,
                      bc_agreement_with_periodic=agree,
-                     by_bc={k: (v.as_dict() if v is not None else None) for k, v in tails.items() if k != "pooled"})
+                     by_bc={k: (v.as_dict() if v is not None else None) for k, v in tails.items() if k != "pooled"},
+                     bootstrap=boots["pooled"].as_dict() if "pooled" in boots else None)
     if tail is not None:
         Q["tail_amplitude"] = _q("tail_amplitude", tail.amplitude, tail.amplitude_err, **tail_info,
-                                 what="C of p(f) = C f^β exp(−γ f), f ≥ 2 (units aP), active contacts; periodic cells pooled with "
-                                      "the BCs that agree with them after the boundary layer is cut")
-        Q["tail_exponent"] = _q("tail_exponent", tail.exponent, tail.exponent_err, what="β of the tail fit")
-        Q["tail_rate"] = _q("tail_rate", tail.rate, tail.rate_err, what="γ of the tail fit")
+                                 what="C of p(f) = C f^β exp(−γ f), f ≥ 2 (units aP), active contacts, binned Poisson "
+                                      "maximum likelihood; periodic cells pooled with the BCs that agree with them after the "
+                                      f"boundary layer is cut; {err_note}")
+        Q["tail_exponent"] = _q("tail_exponent", tail.exponent, tail.exponent_err, errors=err_note,
+                                what=f"β of the tail fit ({err_note})")
+        Q["tail_rate"] = _q("tail_rate", tail.rate, tail.rate_err, errors=err_note, what=f"γ of the tail fit ({err_note})")
+        # the paper's (ln C, β, γ) against ours, jointly, with the covariance of our errors
+        dth = np.array([math.log(PAPER["tail_amplitude"][0]), PAPER["tail_exponent"][0], PAPER["tail_rate"][0]]) - tail.theta
+        try:
+            chi3 = float(dth @ np.linalg.solve(tail.cov, dth))
+            chi2bg = float(dth[1:] @ np.linalg.solve(tail.cov[1:, 1:], dth[1:]))
+        except np.linalg.LinAlgError:
+            chi3 = chi2bg = float("nan")
+        Q["tail_beta_gamma_correlation"] = _q(None, tail.beta_gamma_correlation, None, errors=err_note,
+                                              paper_parameters_chi2_3dof=_f(chi3), paper_beta_gamma_chi2_2dof=_f(chi2bg),
+                                              fit_correlation_lnC_beta_gamma=[[_f(v) for v in row_]
+                                                                              for row_ in tails["pooled"].correlation],
+                                              what="corr(β, γ) of the free tail fit (≈ 1: β and γ are nearly degenerate, "
+                                                   f"a steeper power is traded for a slower exponential; {err_note})")
         Q["tail_paper_curve_chi2_per_bin"] = _q(None, tail.paper_chi2 / tail.n_bins, None, n_bins=tail.n_bins,
-                                                what="χ²/bin of the paper's curve 0.92 f^1.5 e^{−1.28 f} against our histogram, f ≥ 2")
+                                                our_fit_chi2_per_dof=_f(tail.dispersion),
+                                                what="Pearson χ²/bin of the paper's curve 0.92 f^1.5 e^{−1.28 f} (integrated over "
+                                                     "each bin) against our histogram, f ≥ 2; compare our_fit_chi2_per_dof, not 1: "
+                                                     "repeated chain forces make the counts over-dispersed")
     else:
         for k in ("tail_amplitude", "tail_exponent", "tail_rate"):
             Q[k] = _q(k, float("nan"), None, error=res["data"].get("tail_error_pooled"))
-    tp = tails.get("periodic")
+    if tail_fixed is not None:
+        fixed_what = (f"with β held at the paper's {TAIL_FIXED_EXPONENT:g} (pins γ: the free β and γ are nearly degenerate), "
+                      f"f ≥ 2, same forces as tail_amplitude; {err_note_fixed}")
+        Q["tail_rate_fixed_exponent"] = _q("tail_rate_fixed_exponent", tail_fixed.rate, tail_fixed.rate_err,
+                                           exponent=TAIL_FIXED_EXPONENT, errors=err_note_fixed, what=f"γ {fixed_what}")
+        Q["tail_amplitude_fixed_exponent"] = _q("tail_amplitude_fixed_exponent", tail_fixed.amplitude,
+                                                tail_fixed.amplitude_err, exponent=TAIL_FIXED_EXPONENT,
+                                                errors=err_note_fixed, chi2_per_dof=_f(tail_fixed.dispersion),
+                                                what=f"C {fixed_what}")
+    tp, err_p = _with_errors(tails, boots, "periodic")
     if tp is not None:
-        Q["tail_exponent_periodic"] = _q("tail_exponent", tp.exponent, tp.exponent_err, what="β, periodic cells only")
-        Q["tail_rate_periodic"] = _q("tail_rate", tp.rate, tp.rate_err, what="γ, periodic cells only")
+        Q["tail_exponent_periodic"] = _q("tail_exponent", tp.exponent, tp.exponent_err, errors=err_p,
+                                         what=f"β, periodic cells only ({err_p})")
+        Q["tail_rate_periodic"] = _q("tail_rate", tp.rate, tp.rate_err, errors=err_p, what=f"γ, periodic cells only ({err_p})")
     Q["p_f0"] = _q(None, float(dens_pool.density[0]), float(dens_pool.err[0]),
                    what="p(f → 0) (first bin): the paper says finite")
     Q["mean_active_force"] = _q(None, float(poolf.mean()), float(poolf.std() / np.sqrt(max(poolf.size, 1))),
@@ -907,14 +986,31 @@ def interpretation(res) -> list[str]:
                      f"(z = {zk if zk is None else round(zk, 1)} against 0.312 ± 0.006). The paper's k is exactly its λ/α restated: "
                      f"1 − 2·0.344 = {vl['ours']:.3f} ± {vl['ours_err']:.3f}, the same value and twice the error, so k and λ/α "
                      "are one measurement, not two.")
-    if "tail_exponent" in Q:
+    if (Q.get("tail_exponent") or {}).get("ours") is not None:
         a, b, c = Q["tail_amplitude"], Q["tail_exponent"], Q["tail_rate"]
-        notes.append(f"Tail p(f) for f ≥ 2 (aP units, {a.get('n_forces')} active forces of {', '.join(a.get('pooled_bcs') or [])}, "
-                     f"{a.get('boundary_layer')}a boundary layer cut): "
-                     f"C = {a['ours']:.3g} ± {a['ours_err']:.2g}, β = {b['ours']:.3g} ± {b['ours_err']:.2g}, "
-                     f"γ = {c['ours']:.3g} ± {c['ours_err']:.2g} (paper 0.92, 1.5, 1.28, no errors given). The three parameters "
-                     "are strongly correlated, so single-parameter z-scores overstate disagreements; the χ²/bin of the "
-                     f"paper's curve on our histogram is {Q['tail_paper_curve_chi2_per_bin']['ours']:.2f}.")
+        rho = (Q.get("tail_beta_gamma_correlation") or {}).get("ours")
+        pc = Q.get("tail_paper_curve_chi2_per_bin") or {}
+        txt = (f"Tail p(f) for f ≥ 2 (aP units, {a.get('n_forces')} active forces of {', '.join(a.get('pooled_bcs') or [])}, "
+               f"{a.get('boundary_layer')}a boundary layer cut; binned Poisson maximum likelihood, {a.get('errors')}): "
+               f"C = {a['ours']:.3f} ± {a['ours_err']:.2g}, β = {b['ours']:.3f} ± {b['ours_err']:.2g}, "
+               f"γ = {c['ours']:.3f} ± {c['ours_err']:.2g} (paper 0.92, 1.5, 1.28, no errors given). The three parameters "
+               f"are nearly degenerate (corr(β, γ) = {rho if rho is None else round(rho, 3)}: a steeper power law is traded "
+               "for a slower exponential along a ridge of the likelihood), so β and γ alone are poorly determined and "
+               "their z-scores are not independent")
+        rq = Q.get("tail_beta_gamma_correlation") or {}
+        if rq.get("paper_parameters_chi2_3dof") is not None:
+            txt += (f"; jointly, with the covariance of our errors, the paper's (C, β, γ) lie at χ² = "
+                    f"{rq['paper_parameters_chi2_3dof']:.1f} for 3 dof from ours, its (β, γ) at "
+                    f"{rq['paper_beta_gamma_chi2_2dof']:.1f} for 2 dof")
+        rf, af = Q.get("tail_rate_fixed_exponent") or {}, Q.get("tail_amplitude_fixed_exponent") or {}
+        if rf.get("ours") is not None and af.get("ours") is not None:
+            txt += (f"; with β held at the paper's {rf.get('exponent'):g}, γ = {rf['ours']:.3f} ± {rf['ours_err'] or float('nan'):.3f} "
+                    f"and C = {af['ours']:.3f} ± {af['ours_err'] or float('nan'):.3f} (paper 1.28 and 0.92)")
+        if pc.get("ours") is not None:
+            txt += (f". The paper's curve gives χ²/bin = {pc['ours']:.2f} on our histogram, our own fit χ²/dof = "
+                    f"{pc.get('our_fit_chi2_per_dof') or float('nan'):.2f}: forces repeated along straight chains make the "
+                    "counts over-dispersed, so neither is expected near 1")
+        notes.append(txt + ".")
     ag = (Q.get("tail_amplitude") or {}).get("bc_agreement_with_periodic") or {}
     for bc, rows_ in ag.items():
         if rows_:

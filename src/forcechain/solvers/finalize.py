@@ -8,9 +8,9 @@ balanced by a lattice-aligned load with fewer contacts), so no square system
 in U is solved. U0 (the approximate displacements of whichever method found
 C) keeps the undetermined motions where that method left them.
 
-Two exact routes, one answer (:func:`exact_on_active_set`):
+Three exact routes, one answer (:func:`exact_on_active_set`):
 
-1. *Contact space* (first choice; O(n) memory, scales to 10⁶ discs): the Gram
+1. *Contact space* (first choice without MKL; O(n) memory): the Gram
    matrix ``M = G_C W G_Cᵀ`` (k × k; W a column scaling) is positive definite
    exactly when C carries no self-stress. It is factorised once by a sparse
    Cholesky (:class:`_GramSolver`, the dense strain columns by a rank-3
@@ -18,11 +18,18 @@ Two exact routes, one answer (:func:`exact_on_active_set`):
    preconditions CGLS for the forces and CG for the displacements on the true
    residuals. A clean factorisation is the scalable form of the rank test; the
    answer is kept only if both residuals reach 1e-9 (the certificate asks 1e-8).
-2. *Bordered LU* (fallback, the former method): SuperLU on
-   ``[[I, G_Cᵀ], [G_C, 0]]`` (size m + k, nonsingular iff rank G_C = k), whose
-   Schur complement is −G_C G_Cᵀ. Used when route 1 fails (a Gram matrix too
-   ill-conditioned for its factor, e.g. an anisotropic load whose active
-   network is floppy in a strain).
+2. *Bordered LDLᵀ* (first choice with MKL, :func:`_exact_bordered_ldl`): the symmetric
+   indefinite ``[[I, G_Cᵀ], [G_C, 0]]`` (size m + k, nonsingular iff rank G_C
+   = k), ordered discs first (METIS) with each contact after its discs (three
+   contacts last with the strain dofs), so that no pivot is a structural
+   zero; a factorisation without perturbed
+   pivots and of inertia (m, k) proves the rank. Nothing is squared, so it
+   decides where route 1's CGLS stalls at ε·cond(G_C) (≈ 5e-8 at 10⁵ discs):
+   whether such a residual is rounding or a set that does not carry the load.
+3. *Bordered LU* (last resort, the former method): SuperLU on the same
+   matrix, whose Schur complement is −G_C G_Cᵀ. Used when routes 1 and 2 fail
+   (a Gram matrix too ill-conditioned for its factor, e.g. an anisotropic
+   load whose active network is floppy in a strain) or MKL is missing.
 
 Sparse factorisation back ends (:func:`symmetric_factor`, shared with the
 interior-point solver): ``"pardiso"`` — MKL PARDISO through ctypes (pip
@@ -138,7 +145,8 @@ class PardisoFactor:
 
     name = "pardiso"
 
-    def __init__(self, upper: sp.csr_matrix, mtype: int = 2, threads: int | None = None):
+    def __init__(self, upper: sp.csr_matrix, mtype: int = 2, threads: int | None = None,
+                 perm: np.ndarray | None = None, return_ordering: bool = False):
         lib = _load_mkl()
         if lib is None:
             raise ImportError(f"MKL PARDISO is not available ({_MKL_ERROR})")
@@ -164,6 +172,16 @@ class PardisoFactor:
         ip[17] = -1         # report nnz(L)
         ip[18] = 0
         ip[34] = 1          # zero-based indices
+        self.perm = np.zeros(self.n, dtype=np.int32)
+        if perm is not None:
+            # the caller's elimination order (perm[new] = old index), kept as given: no matching or
+            # scaling, which would reorder it (the bordered matrix needs each contact after its discs)
+            self.perm[:] = perm
+            ip[4] = 1
+            ip[10] = 0
+            ip[12] = 0
+        elif return_ordering:
+            ip[4] = 2       # return METIS's ordering in self.perm
         self.iparm = ip
         self._alive = True
         self._call(11, np.zeros(1), np.zeros(1), 1)
@@ -183,7 +201,8 @@ class PardisoFactor:
     def _pardiso(self, phase, b, x, nrhs, err):
         self._lib.pardiso(self.pt.ctypes.data, _i32(1), _i32(1), _i32(self.mtype), _i32(phase), _i32(self.n),
                           self.data.ctypes.data, self.indptr.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)),
-                          self.indices.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)), None, _i32(nrhs),
+                          self.indices.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)),
+                          self.perm.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)), _i32(nrhs),
                           self.iparm.ctypes.data_as(ctypes.POINTER(ctypes.c_int32)), _i32(0),
                           b.ctypes.data, x.ctypes.data, ctypes.byref(err))
 
@@ -496,9 +515,128 @@ EXACT_RESIDUAL_MAX = 1e-9
 #: after the LU, 77 s, instead of a 380 s HiGHS fall-back) and at 3e-7 on a set 7 contacts off
 #: (the LU detour only cost time there) ...
 NEAR_CARRIED = 1e-7
-#: ... when the set is small enough for it (SuperLU on the bordered matrix: ~10 s at 10⁴ active
-#: contacts, ~500 s at 10⁵).
+#: ... by PARDISO's LDLᵀ of the bordered matrix (4.5 s at 10⁵ discs; measured on a periodic 316×316
+#: cell, where CGLS stalled at 4.8e-8 and the LDLᵀ showed the same least-squares residual: a
+#: wrong set), or, without MKL, when the set is small enough for SuperLU on the bordered matrix
+#: (~10 s at 10⁴ active contacts, 140–500 s at 10⁵).
 BORDERED_MAX_CONTACTS = 30000
+
+
+def _upper_with_diagonal(K: sp.spmatrix) -> sp.csr_matrix:
+    """Upper triangle of the symmetric K in CSR with every diagonal entry stored (zeros explicit)."""
+    C = sp.triu(K, format="coo")
+    n = K.shape[0]
+    A = sp.csr_matrix((np.concatenate([C.data, np.zeros(n)]),
+                       (np.concatenate([C.row, np.arange(n)]), np.concatenate([C.col, np.arange(n)]))), shape=K.shape)
+    A.sum_duplicates()
+    A.sort_indices()
+    return A
+
+
+def _bordered_order(Gw: sp.csr_matrix, n_strain: int, J=()) -> np.ndarray:
+    """Elimination order of ``[[I, Gᵀ], [G, 0]]`` (perm[new] = old): discs by METIS, each contact after its discs.
+
+    The disc dofs are ordered by METIS nested dissection of the disc graph (the
+    pattern of ``G_dᵀ G_d``), each contact comes right after the later of its
+    discs' dofs, the dense strain dofs come last. A contact's pivot is then
+    ``−|G_c|²`` less the couplings already eliminated, never a structural zero,
+    and the factor has the fill of the disc stiffness. With strain columns the
+    disc part G_d alone carries the self-stresses of the stresses the network
+    holds (three of them, a rank deficit of 3), so three contacts J (one per
+    direction, :func:`_pick_rows`) go last, with the strain dofs, as in the
+    contact-space route.
+    """
+    k, m = Gw.shape
+    md = m - n_strain
+    Gd = Gw[:, :md].tocsr()
+    pattern = _upper_with_diagonal((abs(Gd).T @ abs(Gd)).tocsr())
+    pattern.data[:] = 1.0
+    pattern.setdiag(float(pattern.shape[0]))
+    ordering = PardisoFactor(pattern, mtype=2, return_ordering=True)
+    order_d = ordering.perm.astype(np.int64)
+    ordering.free()
+    pos = np.empty(md, dtype=np.int64)
+    pos[order_d] = np.arange(md)
+    last = np.maximum.reduceat(pos[Gd.indices], Gd.indptr[:-1]) if Gd.nnz else np.zeros(k, dtype=np.int64)
+    key = np.concatenate([pos.astype(np.float64), np.full(n_strain, np.inf), last + 0.5])
+    key[m + np.asarray(J, dtype=np.int64)] = np.inf
+    return np.argsort(key, kind="stable")
+
+
+def _exact_bordered_ldl(problem, idx, U0):
+    """Bordered LDLᵀ (PARDISO, disc-first order); (f, U, message), ("self-stress", message), or None.
+
+    ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
+    nonsingular iff rank G_C = k; a factorisation with no perturbed pivot and
+    inertia (m, k) proves it. Its two right-hand sides give, as the bordered
+    SuperLU solve does, the weighted least-squares forces of ``G_Cᵀ f = F``
+    (exact when C carries the load; otherwise the U part is the residual
+    mechanism, exact too, which :func:`repair_rounds` follows) and the
+    minimum-norm dU closing C. Unlike the contact-space route, nothing is
+    squared: the attainable residual is that of a backward-stable solve, not
+    ε·cond(G_C), which is what decides a set at 10⁵ discs and more.
+    """
+    Gc = problem.G[idx].tocsr()
+    k, m = Gc.shape
+    if k > m:
+        return "self-stress", f"active set carries a self-stress ({k} active contacts > {m} degrees of freedom)"
+    ns = problem.n_strain
+    w = np.ones(m)
+    if ns:
+        w[m - ns:] = 1.0 / np.maximum(np.sqrt(np.asarray(Gc[:, m - ns:].power(2).sum(axis=0)).ravel()), 1e-300)
+    Gw = (Gc @ sp.diags(w)).tocsr()
+    K = sp.bmat([[sp.identity(m, format="csr"), Gw.T], [Gw, None]], format="csr")
+    upper = _upper_with_diagonal(K)
+    fac = None
+    for attempt in range(3 if ns else 1):  # J must leave G_d's other rows independent: other J if a pivot is lost
+        try:
+            fac = PardisoFactor(upper, mtype=-2, perm=_bordered_order(Gw, ns, _pick_rows(problem, idx, attempt))).factor()
+        except PardisoError:
+            fac = None
+            continue
+        if not fac.perturbed_pivots and fac.inertia == (m, k):
+            break
+        fac.free()
+        fac = None
+    if fac is None:
+        return None  # no clean proof of rank k: the contact-space route and SuperLU decide
+    try:
+        r = problem.h0[idx] - Gc @ U0
+        rhs = np.zeros((m + k, 2))
+        rhs[:m, 0] = w * problem.F
+        rhs[m:, 1] = r
+        F = problem.F
+        fscale = np.full(m, problem.force_scale)
+        if ns:
+            fscale[m - ns:] = np.abs(F[m - ns:]).max()
+        GcT = Gc.T.tocsr()
+
+        def errors(sol):
+            f, dU = sol[m:, 0], w * sol[:m, 1]
+            return (float(np.max(np.abs(GcT @ f - F) / fscale, initial=0.0)),
+                    float(np.max(np.abs(Gc @ dU - r), initial=0.0)) / problem.gap_scale)
+        sol = fac.solve(rhs)
+        best, best_err = sol, errors(sol)
+        for _ in range(3):  # iterative refinement on the bordered system's true residual
+            sol = sol + fac.solve(rhs - K @ sol)
+            err = errors(sol)
+            if max(err) < max(best_err):
+                best, best_err = sol, err
+            else:
+                break
+    finally:
+        fac.free()
+    f_err, u_err = best_err
+    if u_err > EXACT_RESIDUAL_MAX:
+        return None
+    force = np.zeros(problem.n_contacts)
+    force[idx] = best[m:, 0]
+    U = U0 + w * best[:m, 1]
+    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(U))):
+        return None
+    what = "" if f_err <= EXACT_RESIDUAL_MAX else f"; the load is not carried by this set (least-squares residual {f_err:.2g})"
+    return force, U, (f"exact solve on the active set (LDLᵀ of the bordered matrix, pardiso; inertia ({m}, {k}), "
+                      f"so no self-stress{what})")
 
 
 def _exact_gram(problem, idx, U0, backend):
@@ -554,8 +692,8 @@ def _exact_gram(problem, idx, U0, backend):
     # answer of an inconsistent G_Cᵀ f = F (C does not carry the load: a wrong set, which the
     # certificate rejects and repair_rounds mends), and SuperLU would only find the same answer slowly.
     carried = f_err <= EXACT_RESIDUAL_MAX
-    if not carried and f_err < NEAR_CARRIED and k <= BORDERED_MAX_CONTACTS:
-        return None  # within reach of rounding of cond(G_C): the bordered LU (direct, not squared) decides
+    if not carried and f_err < NEAR_CARRIED and (k <= BORDERED_MAX_CONTACTS or backend == "pardiso"):
+        return None  # within reach of rounding of cond(G_C): a direct bordered solve (not squared) decides
     if not carried:
         # least squares reached when the normal residual G_C W (F − G_Cᵀ f) vanishes; if it does not,
         # the factor was too poor for CGLS (corner struts, huge force ratios): SuperLU decides
@@ -607,7 +745,9 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
     if idx.size == 0:
         return None, U0, "empty active set"
     name = resolve_backend(backend)
-    out = _exact_gram(problem, idx, U0, name)
+    out = _exact_bordered_ldl(problem, idx, U0) if name == "pardiso" else None
+    if out is None:
+        out = _exact_gram(problem, idx, U0, name)
     if out is not None:
         if isinstance(out[0], str):
             return None, U0, out[1]
@@ -632,7 +772,13 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
       moved along as in the ratio test of the primal simplex) enter C: 1, 2,
       4, … of them per round;
     * otherwise contacts of C with a force ≤ 0 leave C and contacts outside C
-      with a negative gap (an interpenetration) enter it.
+      with a negative gap (an interpenetration) enter it;
+    * if all forces are positive and only gaps are negative, the set is right
+      and U is not: U is not unique on C, and the overlapping contacts are
+      closed as constraints on U alone (cumulatively over the rounds), the
+      forces kept. Measured on a walls hexagon p = 40: the right set, solved
+      from an interior point's U, overlapped 24 open contacts by up to 9e-3
+      h_s; five such rounds certified it.
 
     ``force, U`` are the exact solution on ``active`` that failed its
     certificate. The caller certifies each yielded solution and stops at the
@@ -646,6 +792,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     active = np.asarray(active, dtype=bool).copy()
     seen = {active.tobytes()}
     take = 1
+    closing = None  # open contacts closed as constraints on U only (see below)
     for r in range(rounds):
         gap = h0 - G @ U
         res = F - G.T @ force
@@ -671,6 +818,19 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
             pen = ~active & (gap < -1e-12 * hs)
             if not (neg.any() or pen.any()):
                 return  # nothing to mend: the failure is elsewhere
+            if not neg.any():
+                # the forces are right (equilibrium holds, all positive); only U overlaps open contacts. U is not
+                # unique on C (its mechanisms: rattlers, sideways slides, floppy groups), and the minimum-norm
+                # correction from the method's U moved a mechanism into a neighbour: close the overlapping contacts
+                # too, as constraints on U alone (cumulatively, so that a mended overlap stays mended), keep f
+                closing = pen if closing is None else closing | pen
+                f_closing, U1, msg = exact_on_active_set(problem, active | closing, U, backend=backend)
+                if f_closing is None:
+                    return  # the overlapping contacts cannot all be closed with C (a self-stress): give up
+                U = U1
+                yield active, force, U, (f"{msg} for U on C and {int(closing.sum())} overlapping contact(s); "
+                                         f"active set mended in {r + 1} round(s)")
+                continue
             new = (active & ~neg) | pen
         key = new.tobytes()
         if key in seen:

@@ -97,14 +97,16 @@ def solve_highs(problem, *, algorithm: str = "simplex", tol: float = CERTIFICATE
     return finish(problem, f_lp, U_lp, name, t0, iters, HIGHS_VERSION, tol, "HiGHS optimal")
 
 
-def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory=None) -> Solution:
+def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory=None, *, active=None) -> Solution:
     """Shared ending of every method: active set by force, exact isostatic solve, certificate.
 
-    The exact solution is kept when it certifies; otherwise the method's own
-    (f0, U0) is certified and, if that fails too, the result is marked failed.
+    The exact solution is kept when it certifies; otherwise the set is mended by
+    :func:`repair_rounds`; otherwise the method's own (f0, U0) is certified and,
+    if that fails too, the result is marked failed. ``active`` gives the set
+    directly instead of ``f0 > ACTIVE_RTOL·f_s``.
     """
     fs = problem.force_scale
-    active = f0 > ACTIVE_RTOL * fs
+    active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
     f1, U1, msg = exact_on_active_set(problem, active, U0)
     if f1 is not None:
         cert = certify(problem, f1, U1, active, tol, self_stress_free=True)

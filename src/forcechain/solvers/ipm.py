@@ -78,6 +78,14 @@ WARM_MAX_CHANGE = 0.1
 #: (the rest of an 80-iteration budget only cost time before the HiGHS fallback).
 AFTER_FAIL_ITERATIONS = 10
 
+#: When the set of the last iterations fails its certificate (even once mended), the distinct sets
+#: f/s > 1 of the last HISTORY_SETS iterations with μ below HISTORY_MU are tried too, newest first,
+#: each from its own iterate. Measured on a walls hexagon p = 40 (seed 1): the sets at μ = 7e-8 and
+#: 2e-9 were exactly HiGHS's; then a weak structure of 12 contacts (2e-4 f_s each) opened while the
+#: primal residual stalled near 2e-7, and no later set carried the load.
+HISTORY_MU = 1e-6
+HISTORY_SETS = 4
+
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
 
@@ -329,6 +337,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     first_fail = None
     last_cand = None
     last_msg = "iteration cap reached before the active set was clear"
+    history = []   # (iteration, μ, set f/s > 1, f, U) of the last iterations with μ < HISTORY_MU, distinct sets
+    tried = set()  # sets already certified in vain
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
     p_scale = np.ones(ne.m)
     if ne.ns:
@@ -403,6 +413,11 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 bar.update(1)
                 bar.set_postfix_str(f"mu={traj['mu'][-1]:.1e} undecided={undecided}")
             mu_now = traj["mu"][-1]
+            if mu_now < HISTORY_MU:
+                now = ratio > 1.0
+                if not history or not np.array_equal(history[-1][2], now):
+                    history.append((it, mu_now, now, f.copy(), U.copy()))
+                    del history[:-HISTORY_SETS - 1]
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
             if undecided == 0 or mu_now < 1e-13 or (stalled and mu_now < 1e-8):
                 cand = ratio > 1.0
@@ -417,6 +432,16 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 if sol.success:
                     return sol
                 last_msg = sol.message
+                tried.add(cand.tobytes())
+                for it_h, mu_h, mask, f_h, U_h in reversed(history):  # the sets of the iterations before
+                    if mask.tobytes() in tried:
+                        continue
+                    tried.add(mask.tobytes())
+                    sol_h = finish(problem, np.where(mask, f_h, 0.0) * fs, U_h * hs, "ipm", t0, it, _version(ne.backend),
+                                   tol, f"interior point: the set of iteration {it} failed, that of iteration {it_h} "
+                                   f"(μ = {mu_h:.1e}) is used", trajectory=_traj_arrays(traj), active=mask)
+                    if sol_h.success:
+                        return sol_h
                 if first_fail is None and mu_now < 1e-12:  # a set found early may just be premature
                     first_fail = it
                 if attempts >= 4:
