@@ -10,6 +10,7 @@ hooks:
   - docs/hooks.py
 exclude_docs: |
   hooks.py
+  results/
 validation:
   omitted_files: warn
   absolute_links: warn
