@@ -51,6 +51,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
 
 #: Names accepted by ``backend=``.
@@ -752,10 +753,23 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
         if isinstance(out[0], str):
             return None, U0, out[1]
         return out
+    if name == "pardiso" and idx.size > BORDERED_MAX_CONTACTS:
+        # SuperLU's LU of the bordered matrix takes minutes here (140–385 s at 10⁵ discs) and repair
+        # rounds or an interior point's later sets would call it again and again: give up on this set
+        return None, U0, (f"no exact solve on this set: the bordered LDLᵀ lost a pivot and the contact-space "
+                          f"route did not converge ({idx.size} contacts; SuperLU is not tried above "
+                          f"{BORDERED_MAX_CONTACTS})")
     return _exact_superlu(problem, idx, problem.G[idx], U0, permc_spec)
 
 
 # --------------------------------------------------------------------------- active-set repair
+
+#: repair_rounds treats a set as not carrying the load above this equilibrium residual (relative, as the
+#: certificate's), its tolerance: below it the set may certify once U is mended. Measured on a
+#: periodic 316×316 cell: an interior point's set left 6e-9 and was sent down the add-contacts
+#: branch at the former 1e-10, which made it worse.
+CARRIED_RTOL = CERTIFICATE_TOL
+
 
 def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = "auto"):
     """Mend an active set that is almost right: yields ``(active, force, U, message)`` once per round.
@@ -799,7 +813,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
         res_d = np.abs(res[:md]) / fs
         res_e = np.abs(res[md:]) / max(float(np.abs(F[md:]).max(initial=0.0)), 1e-300)
         worst = max(float(res_d.max(initial=0.0)), float(res_e.max(initial=0.0)))
-        if worst > 1e-10:
+        if worst > CARRIED_RTOL:
             # the load is not carried. The least-squares residual r = F − G_Cᵀ f is a mechanism of C
             # (G_C r = 0 by the normal equations) along which the load does work F·r = |r|² > 0: the
             # primal simplex ratio test along it names the contact that closes first and so must

@@ -564,6 +564,7 @@ def solve_viscous(problem, *, tol: float = CERTIFICATE_TOL, xi: str = "1/h^2", t
                 stable = 0
     finally:
         if bar is not None:
+            bar.refresh()  # the last state is shown once even when every step came within tqdm's mininterval
             bar.close()
         release(problem)
     if not done:
