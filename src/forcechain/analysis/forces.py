@@ -417,24 +417,24 @@ class TailBootstrap:
 
     @property
     def amplitude_err(self) -> float:
-        return float(self.fit.amplitude * np.sqrt(self.cov[0, 0]))
+        return self.fit_with_errors().amplitude_err
 
     @property
     def exponent_err(self) -> float:
-        return float(np.sqrt(self.cov[1, 1]))
+        return self.fit_with_errors().exponent_err
 
     @property
     def rate_err(self) -> float:
-        return float(np.sqrt(self.cov[2, 2]))
+        return self.fit_with_errors().rate_err
 
     @property
     def correlation(self) -> np.ndarray:
         """Correlation of (ln C, β, γ) over the replicates (NaN for a fixed exponent)."""
-        return _correlation(self.cov)
+        return self.fit_with_errors().correlation
 
     @property
     def beta_gamma_correlation(self) -> float:
-        return float(self.correlation[1, 2])
+        return self.fit_with_errors().beta_gamma_correlation
 
     @property
     def poisson_ratio(self) -> np.ndarray:
