@@ -122,13 +122,17 @@ def force_density(forces, *, unit: float = 1.0, bins=60, range=None, norm: float
         raise InputError("no forces to histogram: the selection (active contacts outside the boundary layer) is empty")
     f = f / unit
     counts, edges = np.histogram(f, bins=bins, range=range)
-    width = np.diff(edges)
     n = float(f.size if norm is None else norm)
     if n <= 0:
         raise InputError(f"norm = {norm!r} must be positive")
-    dens = counts / (n * width)
-    err = np.sqrt(counts) / (n * width)
-    return ForceDensity(0.5 * (edges[1:] + edges[:-1]), edges, dens, err, counts, n, float(unit))
+    return _density_from_counts(counts, edges, n, unit)
+
+
+def _density_from_counts(counts, edges, n: float, unit: float) -> ForceDensity:
+    """The :class:`ForceDensity` of histogram ``counts`` on ``edges`` normalised by ``n`` forces."""
+    width = np.diff(edges)
+    return ForceDensity(0.5 * (edges[1:] + edges[:-1]), edges, counts / (n * width), np.sqrt(counts) / (n * width),
+                        counts, float(n), float(unit))
 
 
 # --------------------------------------------------------------------------- tail
@@ -505,10 +509,7 @@ def bootstrap_tail(forces_per_sample, *, unit: float = 1.0, bins=60, range=None,
     edges = np.histogram_bin_edges(allf, bins=bins, range=range)
     H = np.stack([np.histogram(f, bins=edges)[0] for f in samples]).astype(np.float64)  # (S, K)
     N = np.array([f.size for f in samples], dtype=np.float64)
-    width = np.diff(edges)
-    tot, n_all = H.sum(axis=0), float(N.sum())
-    pooled = ForceDensity(0.5 * (edges[1:] + edges[:-1]), edges, tot / (n_all * width), np.sqrt(tot) / (n_all * width),
-                          tot.astype(np.int64), n_all, float(unit))
+    pooled = _density_from_counts(H.sum(axis=0).astype(np.int64), edges, float(N.sum()), unit)
     fit = fit_tail(pooled, fmin=fmin, min_count=min_count, exponent=exponent)
     # resampling multiplicities (n_boot, S), drawn stratum by stratum
     rng = np.random.default_rng(seed)

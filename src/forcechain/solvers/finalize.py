@@ -534,8 +534,27 @@ def _upper_with_diagonal(K: sp.spmatrix) -> sp.csr_matrix:
     return A
 
 
-def _bordered_order(Gw: sp.csr_matrix, n_strain: int, J=()) -> np.ndarray:
-    """Elimination order of ``[[I, Gᵀ], [G, 0]]`` (perm[new] = old): discs by METIS, each contact after its discs.
+def _strain_weights(Gc: sp.csr_matrix, n_strain: int) -> np.ndarray:
+    """Column weights W of G_C: 1 on the disc columns, 1/norm on the dense strain columns."""
+    m = Gc.shape[1]
+    w = np.ones(m)
+    if n_strain:
+        w[m - n_strain:] = 1.0 / np.maximum(np.sqrt(np.asarray(Gc[:, m - n_strain:].power(2).sum(axis=0)).ravel()),
+                                            1e-300)
+    return w
+
+
+def _equilibrium_scale(problem) -> np.ndarray:
+    """Scale of each equation of ``Gᵀ f = F``: f_s on the discs, max |F_ε| on the strain rows (as the certificate)."""
+    scale = np.full(problem.n_dof, problem.force_scale)
+    ns = problem.n_strain
+    if ns:
+        scale[-ns:] = max(float(np.abs(problem.F[-ns:]).max()), 1e-300)
+    return scale
+
+
+def _bordered_keys(Gw: sp.csr_matrix, n_strain: int) -> np.ndarray:
+    """Sort keys of the unknowns of ``[[I, Gᵀ], [G, 0]]`` (U, then f): discs by METIS, each contact after its discs.
 
     The disc dofs are ordered by METIS nested dissection of the disc graph (the
     pattern of ``G_dᵀ G_d``), each contact comes right after the later of its
@@ -559,13 +578,18 @@ def _bordered_order(Gw: sp.csr_matrix, n_strain: int, J=()) -> np.ndarray:
     pos = np.empty(md, dtype=np.int64)
     pos[order_d] = np.arange(md)
     last = np.maximum.reduceat(pos[Gd.indices], Gd.indptr[:-1]) if Gd.nnz else np.zeros(k, dtype=np.int64)
-    key = np.concatenate([pos.astype(np.float64), np.full(n_strain, np.inf), last + 0.5])
+    return np.concatenate([pos.astype(np.float64), np.full(n_strain, np.inf), last + 0.5])
+
+
+def _bordered_order(key: np.ndarray, m: int, J=()) -> np.ndarray:
+    """Elimination order (perm[new] = old) from :func:`_bordered_keys`, the contacts J moved last."""
+    key = key.copy()
     key[m + np.asarray(J, dtype=np.int64)] = np.inf
     return np.argsort(key, kind="stable")
 
 
 def _exact_bordered_ldl(problem, idx, U0):
-    """Bordered LDLᵀ (PARDISO, disc-first order); (f, U, message), ("self-stress", message), or None.
+    """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
 
     ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
     nonsingular iff rank G_C = k; a factorisation with no perturbed pivot and
@@ -579,19 +603,16 @@ def _exact_bordered_ldl(problem, idx, U0):
     """
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
-    if k > m:
-        return "self-stress", f"active set carries a self-stress ({k} active contacts > {m} degrees of freedom)"
     ns = problem.n_strain
-    w = np.ones(m)
-    if ns:
-        w[m - ns:] = 1.0 / np.maximum(np.sqrt(np.asarray(Gc[:, m - ns:].power(2).sum(axis=0)).ravel()), 1e-300)
+    w = _strain_weights(Gc, ns)
     Gw = (Gc @ sp.diags(w)).tocsr()
     K = sp.bmat([[sp.identity(m, format="csr"), Gw.T], [Gw, None]], format="csr")
     upper = _upper_with_diagonal(K)
+    key = _bordered_keys(Gw, ns)  # the METIS ordering of the discs, once for every choice of J
     fac = None
     for attempt in range(3 if ns else 1):  # J must leave G_d's other rows independent: other J if a pivot is lost
         try:
-            fac = PardisoFactor(upper, mtype=-2, perm=_bordered_order(Gw, ns, _pick_rows(problem, idx, attempt))).factor()
+            fac = PardisoFactor(upper, mtype=-2, perm=_bordered_order(key, m, _pick_rows(problem, idx, attempt))).factor()
         except PardisoError:
             fac = None
             continue
@@ -607,9 +628,7 @@ def _exact_bordered_ldl(problem, idx, U0):
         rhs[:m, 0] = w * problem.F
         rhs[m:, 1] = r
         F = problem.F
-        fscale = np.full(m, problem.force_scale)
-        if ns:
-            fscale[m - ns:] = np.abs(F[m - ns:]).max()
+        fscale = _equilibrium_scale(problem)
         GcT = Gc.T.tocsr()
 
         def errors(sol):
@@ -641,18 +660,14 @@ def _exact_bordered_ldl(problem, idx, U0):
 
 
 def _exact_gram(problem, idx, U0, backend):
-    """Contact-space solve; (f, U, message), ("self-stress", message), or None (caller uses SuperLU)."""
+    """Contact-space solve of a set with k ≤ m contacts; (f, U, message) or None (caller uses SuperLU)."""
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
-    if k > m:
-        return "self-stress", f"active set carries a self-stress ({k} active contacts > {m} degrees of freedom)"
     # Column scaling W: the dense strain columns (entries O(a), norm O(√k)) are scaled to unit
     # norm so that M = G_C W G_Cᵀ is balanced. The exact solutions do not depend on W:
     # f solves G_Cᵀ f = F (consistent) and any dU with G_C dU = r will do.
-    w = np.ones(m)
     ns = problem.n_strain
-    if ns:
-        w[m - ns:] = 1.0 / np.maximum(np.sqrt(np.asarray(Gc[:, m - ns:].power(2).sum(axis=0)).ravel()), 1e-300)
+    w = _strain_weights(Gc, ns)
     Gw = (Gc @ sp.diags(np.sqrt(w))).tocsr()
     gram = None
     for attempt in range(3):
@@ -671,9 +686,7 @@ def _exact_gram(problem, idx, U0, backend):
     try:
         # forces: weighted least squares of G_Cᵀ f = F, f = M⁻¹ G_C W F (exact when C carries F)
         F = problem.F
-        fscale = np.full(m, problem.force_scale)
-        if problem.n_strain:
-            fscale[m - problem.n_strain:] = np.abs(F[m - problem.n_strain:]).max()
+        fscale = _equilibrium_scale(problem)
         sw = np.sqrt(w)
         f = gram.solve(Gc @ (w * F))
         f, f_err = _pcgls(lambda x: sw * (GcT @ x), lambda v: Gc @ (sw * v), gram.solve, sw * F, f, sw * fscale)
@@ -746,12 +759,13 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
     if idx.size == 0:
         return None, U0, "empty active set"
     name = resolve_backend(backend)
+    if idx.size > problem.n_dof:
+        return None, U0, (f"active set carries a self-stress ({idx.size} active contacts > "
+                          f"{problem.n_dof} degrees of freedom)")
     out = _exact_bordered_ldl(problem, idx, U0) if name == "pardiso" else None
     if out is None:
         out = _exact_gram(problem, idx, U0, name)
     if out is not None:
-        if isinstance(out[0], str):
-            return None, U0, out[1]
         return out
     if name == "pardiso" and idx.size > BORDERED_MAX_CONTACTS:
         # SuperLU's LU of the bordered matrix takes minutes here (140–385 s at 10⁵ discs) and repair
@@ -802,7 +816,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     from ..solution import ACTIVE_RTOL
     fs, hs = problem.force_scale, problem.gap_scale
     G, h0, F = problem.G, problem.h0, problem.F
-    md = problem.n_dof - problem.n_strain
+    eq_scale = _equilibrium_scale(problem)
     active = np.asarray(active, dtype=bool).copy()
     seen = {active.tobytes()}
     take = 1
@@ -810,9 +824,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     for r in range(rounds):
         gap = h0 - G @ U
         res = F - G.T @ force
-        res_d = np.abs(res[:md]) / fs
-        res_e = np.abs(res[md:]) / max(float(np.abs(F[md:]).max(initial=0.0)), 1e-300)
-        worst = max(float(res_d.max(initial=0.0)), float(res_e.max(initial=0.0)))
+        worst = float(np.max(np.abs(res) / eq_scale, initial=0.0))
         if worst > CARRIED_RTOL:
             # the load is not carried. The least-squares residual r = F − G_Cᵀ f is a mechanism of C
             # (G_C r = 0 by the normal equations) along which the load does work F·r = |r|² > 0: the
