@@ -49,7 +49,7 @@ def run_single(kind, nx, args):
     out = {"kind": kind, "nx": nx, "n": p.sample.n_discs, "N": p.n_contacts}
     if kind == "ipm":
         t = time.perf_counter()
-        sol = fc.solve(p, method="ipm", progress=False, threads=args.threads)
+        sol = fc.solve(p, method="ipm", progress=bool(args.progress), threads=args.threads)
         out.update(seconds=time.perf_counter() - t, ok=sol.success, iterations=sol.iterations,
                    n_active=sol.n_active, worst=sol.certificate.worst, version=sol.solver_version,
                    message=sol.message)
@@ -86,7 +86,10 @@ def run_single(kind, nx, args):
         t = time.perf_counter()
         sols = fc.solve_load_sweep(p.sample, "periodic", fc.biaxial_stresses(), progress=False, threads=args.threads)
         out.update(seconds=time.perf_counter() - t, ok=all(s.success for s in sols),
-                   iterations=[s.iterations for s in sols], per_load=[s.solve_seconds for s in sols])
+                   iterations=[s.iterations for s in sols], per_load=[s.solve_seconds for s in sols],
+                   # how much two neighbouring loads' solutions share: what any warm start could reuse
+                   changed=[float(np.count_nonzero(a.active != b.active) / max(a.n_active, 1))
+                            for a, b in zip(sols[:-1], sols[1:])])
     out["peak_gb"] = _peak_gb()
     return out
 
@@ -94,10 +97,14 @@ def run_single(kind, nx, args):
 def child(kind, nx, args, extra=()):
     cmd = [sys.executable, os.path.abspath(__file__), "--single", kind, str(nx),
            "--threads", str(args.threads or 0), "--highs-time-limit", str(args.highs_time_limit), *extra]
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    if args.progress:
+        cmd.append("--progress")
+    # with --progress the child's stderr (its progress bar) goes to this process's stderr
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=None if args.progress else subprocess.PIPE, text=True)
     if r.returncode != 0:
+        err = (r.stderr or "").strip()
         return {"kind": kind, "nx": nx, "ok": False, "seconds": float("nan"), "peak_gb": float("nan"),
-                "message": r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"}
+                "message": err.splitlines()[-1] if err else f"exit {r.returncode}"}
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
@@ -111,6 +118,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=1, help="ipm runs per size (the median is printed)")
     ap.add_argument("--threads", type=int, default=0, help="PARDISO threads (0: MKL's default)")
     ap.add_argument("--json", help="also write the raw measurements to this file")
+    ap.add_argument("--progress", action="store_true", help="show the interior point's progress bar (stderr)")
     ap.add_argument("--single", nargs=2, metavar=("KIND", "NX"), help=argparse.SUPPRESS)
     ap.add_argument("--save-active", help=argparse.SUPPRESS)
     ap.add_argument("--load-active", help=argparse.SUPPRESS)
@@ -171,7 +179,9 @@ def main(argv=None):
         if sw is not None:
             print(f"| {n} | ipm sweep, 7 biaxial loads | {fmt(sw['seconds'])} | {fmt(sw.get('peak_gb'))} | — | "
                   f"{fmt(sw['seconds'] / ch, 1) + '×' if ch else '—'} | "
-                  f"{fmt(sw['seconds'] / ipm['seconds'], 2)}× one cold solve; iterations {sw.get('iterations')}"
+                  f"{fmt(sw['seconds'] / ipm['seconds'], 2)}× one cold solve; iterations {sw.get('iterations')}; "
+                  f"contacts changing status from one load to the next: "
+                  f"{min(sw.get('changed', [0])):.0%}–{max(sw.get('changed', [0])):.0%} of N*"
                   f"{'' if sw.get('ok') else ' NOT all certified'} |")
     return 0
 

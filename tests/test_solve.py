@@ -222,3 +222,31 @@ def test_right_set_with_overlapping_U_is_mended_without_changing_the_set(bc, mak
     np.testing.assert_array_equal(a2, ref.active)
     np.testing.assert_array_equal(f2, f1)
     assert "overlapping contact" in msg2
+
+
+def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not_move(monkeypatch):
+    """Drop a whole straight chain (5 contacts of equal force) from C* of a pressure block: the contacts that
+    close first along the residual mechanism are others, the least-squares residual stays put, and the rounds
+    stop after REPAIR_STALLS of them instead of spending their whole budget (each round: one factorisation)."""
+    from forcechain.solvers import finalize as fz
+    ref = solve_ok(fc.rectangle(16, 18, seed=3), "pressure")
+    p = ref.problem
+    idx = np.nonzero(ref.active)[0]
+    vals, inv, cnt = np.unique(np.round(ref.force[idx] / p.force_scale, 12), return_inverse=True, return_counts=True)
+    chains = np.nonzero(cnt >= 4)[0]
+    drop = idx[inv == chains[np.argmin(vals[chains])]]  # the weakest chain
+    wrong = ref.active.copy()
+    wrong[drop] = False
+    f1, U1, _ = fz.exact_on_active_set(p, wrong, ref.U)
+    scale = fz._equilibrium_scale(p)
+
+    def residual(f):
+        return float(np.max(np.abs(p.F - p.G.T @ f) / scale))
+    r0 = residual(f1)
+    assert r0 > 1e-6
+    stalls = fz.REPAIR_STALLS
+    rounds = list(fz.repair_rounds(p, wrong, f1, U1))
+    assert len(rounds) == stalls
+    assert all(abs(residual(f) / r0 - 1) < 1 - fz.REPAIR_PROGRESS for _, f, _, _ in rounds)
+    monkeypatch.setattr(fz, "REPAIR_STALLS", 99)
+    assert len(list(fz.repair_rounds(p, wrong, f1, U1))) > stalls  # the rule is what stopped them

@@ -784,6 +784,16 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
 #: branch at the former 1e-10, which made it worse.
 CARRIED_RTOL = CERTIFICATE_TOL
 
+#: repair_rounds gives up on a set that does not carry the load once REPAIR_STALLS rounds in a row
+#: have not brought its equilibrium residual below REPAIR_PROGRESS times the round's before: the
+#: contacts that close first along the residual mechanism are not the missing ones. Measured: a
+#: periodic 316×316 set missing a straight chain of 18 contacts (4.8e-4 f_s) kept its residual
+#: 4.796e-8 to four digits through four rounds (15 contacts added, ratios 0.99986–0.99999; eight
+#: rounds cost 39 s before an earlier interior-point set certified), while a 40×40 set missing its
+#: strongest contact lost 0.6–1.9 % of its residual per round until round 6 brought the contact in.
+REPAIR_PROGRESS = 0.999
+REPAIR_STALLS = 2
+
 
 def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = "auto"):
     """Mend an active set that is almost right: yields ``(active, force, U, message)`` once per round.
@@ -811,7 +821,8 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     ``force, U`` are the exact solution on ``active`` that failed its
     certificate. The caller certifies each yielded solution and stops at the
     first that passes; the rounds end early when a set repeats, when nothing
-    is left to change, or when a set carries a self-stress.
+    is left to change, when a set carries a self-stress, or when the contacts
+    added have stopped reducing the equilibrium residual (``REPAIR_STALLS``).
     """
     from ..solution import ACTIVE_RTOL
     fs, hs = problem.force_scale, problem.gap_scale
@@ -821,11 +832,16 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     seen = {active.tobytes()}
     take = 1
     closing = None  # open contacts closed as constraints on U only (see below)
+    prev_worst, stalls = np.inf, 0
     for r in range(rounds):
         gap = h0 - G @ U
         res = F - G.T @ force
         worst = float(np.max(np.abs(res) / eq_scale, initial=0.0))
         if worst > CARRIED_RTOL:
+            stalls = stalls + 1 if worst > REPAIR_PROGRESS * prev_worst else 0
+            if stalls >= REPAIR_STALLS:
+                return  # the added contacts do not take up the load: this set is not almost right
+            prev_worst = worst
             # the load is not carried. The least-squares residual r = F − G_Cᵀ f is a mechanism of C
             # (G_C r = 0 by the normal equations) along which the load does work F·r = |r|² > 0: the
             # primal simplex ratio test along it names the contact that closes first and so must

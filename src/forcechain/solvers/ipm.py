@@ -86,6 +86,15 @@ AFTER_FAIL_ITERATIONS = 10
 HISTORY_MU = 1e-6
 HISTORY_SETS = 4
 
+#: The exact solve is first tried as soon as μ (scaled) is below EARLY_MU with at most a fraction
+#: EARLY_UNDECIDED of the contacts undecided, not only once every contact is decided. Measured on a
+#: periodic 316×316 cell (seed 1): the set of iteration 29 (μ = 1.3e-10, 191 of 299 568 undecided)
+#: certified; the iterations after it dropped a straight chain of 18 contacts carrying 4.8e-4 f_s
+#: (μ = 4e-14: the normal equations no longer resolve it), so that waiting for "all decided" cost
+#: two iterations and a failed set (39 s of 90 s).
+EARLY_MU = 1e-9
+EARLY_UNDECIDED = 2e-3
+
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
 
@@ -419,7 +428,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     history.append((it, mu_now, now, f.copy(), U.copy()))
                     del history[:-HISTORY_SETS - 1]
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
-            if undecided == 0 or mu_now < 1e-13 or (stalled and mu_now < 1e-8):
+            early = mu_now < EARLY_MU and undecided <= EARLY_UNDECIDED * N
+            if undecided == 0 or early or mu_now < 1e-13 or (stalled and mu_now < 1e-8):
                 cand = ratio > 1.0
                 if last_cand is not None and np.array_equal(cand, last_cand):
                     continue  # the same set already failed its certificate: iterate on
