@@ -128,6 +128,16 @@ class PardisoError(RuntimeError):
     """PARDISO returned a nonzero error code."""
 
 
+#: PardisoFactor with ``threads=None`` uses one OpenMP thread below this many unknowns and MKL's
+#: default (all cores) from it on. Measured on the 2-core machine of the project, shared with other
+#: jobs, whole ipm solves of periodic cells (seed 1, three runs each, alternating): n = 10⁴ discs
+#: (2·10⁴ unknowns) 2.8 s with one thread against 4.5 s with two; n = 10⁵ (2·10⁵) 42 s against 55 s.
+#: A barrier-synchronised factorisation loses more to a core taken by another process than it
+#: gains from the second core at these sizes. Campaign workers run one thread anyway (Dask sets
+#: OMP_NUM_THREADS = 1 in its worker processes).
+PARALLEL_MIN_UNKNOWNS = 1_000_000
+
+
 class PardisoFactor:
     """MKL PARDISO on a real symmetric matrix given by its upper triangle.
 
@@ -141,7 +151,8 @@ class PardisoFactor:
     upper : (n, n) CSR, upper triangle with every diagonal entry stored
         (explicit zeros allowed), sorted column indices.
     mtype : 2 or −2.
-    threads : OpenMP threads of every phase (None: MKL's default, the number of cores).
+    threads : OpenMP threads of every phase (None: one below ``PARALLEL_MIN_UNKNOWNS`` unknowns,
+        MKL's default, the number of cores, from it on).
     """
 
     name = "pardiso"
@@ -152,8 +163,10 @@ class PardisoFactor:
         if lib is None:
             raise ImportError(f"MKL PARDISO is not available ({_MKL_ERROR})")
         self._lib = lib
-        self.threads = None if threads is None else max(1, int(threads))
         self.n = int(upper.shape[0])
+        if threads is None and self.n < PARALLEL_MIN_UNKNOWNS:
+            threads = 1
+        self.threads = None if threads is None else max(1, int(threads))
         self.mtype = int(mtype)
         self.indptr = np.ascontiguousarray(upper.indptr, dtype=np.int32)
         self.indices = np.ascontiguousarray(upper.indices, dtype=np.int32)

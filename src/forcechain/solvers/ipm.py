@@ -59,6 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from threadpoolctl import threadpool_limits
 
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
@@ -87,13 +88,17 @@ HISTORY_MU = 1e-6
 HISTORY_SETS = 4
 
 #: The exact solve is first tried as soon as μ (scaled) is below EARLY_MU with at most a fraction
-#: EARLY_UNDECIDED of the contacts undecided, not only once every contact is decided. Measured on a
-#: periodic 316×316 cell (seed 1): the set of iteration 29 (μ = 1.3e-10, 191 of 299 568 undecided)
-#: certified; the iterations after it dropped a straight chain of 18 contacts carrying 4.8e-4 f_s
-#: (μ = 4e-14: the normal equations no longer resolve it), so that waiting for "all decided" cost
-#: two iterations and a failed set (39 s of 90 s).
+#: EARLY_UNDECIDED of the contacts, and at most EARLY_UNDECIDED_MAX contacts, undecided, not only
+#: once every contact is decided. Measured on a periodic 316×316 cell (seed 1): the set of iteration
+#: 29 (μ = 1.3e-10, 191 of 299 568 undecided) certified; the iterations after it dropped a straight
+#: chain of 18 contacts carrying 4.8e-4 f_s (μ = 4e-14: the normal equations no longer resolve it),
+#: so that waiting for "all decided" cost two iterations and a failed set (39 s of 90 s). The cap
+#: in number: on the 1000×1000 cell the set of iteration 36 (μ = 1.5e-10, 2 466 undecided) was
+#: wrong in about 680 contacts (178 forces ≤ 0, 503 overlaps after its exact solve, 103 s), that
+#: of iteration 37 in about a dozen; each exact solve there costs six interior-point iterations.
 EARLY_MU = 1e-9
 EARLY_UNDECIDED = 2e-3
+EARLY_UNDECIDED_MAX = 500
 
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
@@ -274,7 +279,8 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     tol : certificate tolerance (relative residuals).
     max_iter : cap on interior-point iterations (each: one sparse factorisation and 3–8 solves).
     backend : sparse Cholesky: "auto" (PARDISO when MKL loads, else SuperLU), "pardiso", "superlu".
-    threads : PARDISO's OpenMP threads (None: MKL's default, all cores).
+    threads : PARDISO's OpenMP threads (None: one thread below a million unknowns, MKL's default,
+        all cores, above; see ``finalize.PARALLEL_MIN_UNKNOWNS``).
     regularization : r of the regularised normal matrix ``K + r·diag K`` (see the module docstring).
     step_factor : fraction of the step to the boundary of f ≥ 0, s ≥ 0 taken each iteration.
     decide_ratio : a contact is decided once ``f/s`` (scaled) is above this or below its inverse;
@@ -308,8 +314,11 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     if ne.N != problem.n_contacts or ne.m != problem.n_dof:
         raise InputError("normal_equations belong to another sample or boundary condition: build them from this problem")
     try:
-        return _run(problem, ne, tol, max_iter, regularization, step_factor, decide_ratio, correctors,
-                    start, progress, t0, _snapshot)
+        # numpy's BLAS only sees N × 3 products and 3 × 3 solves here: its threads would only spin
+        # against PARDISO's (measured at n = 10⁴: 4.5 s with them, 2.8 s without)
+        with threadpool_limits(1, user_api="blas"):
+            return _run(problem, ne, tol, max_iter, regularization, step_factor, decide_ratio, correctors,
+                        start, progress, t0, _snapshot)
     finally:
         if own:
             ne.free()
@@ -428,7 +437,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     history.append((it, mu_now, now, f.copy(), U.copy()))
                     del history[:-HISTORY_SETS - 1]
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
-            early = mu_now < EARLY_MU and undecided <= EARLY_UNDECIDED * N
+            early = mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
             if undecided == 0 or early or mu_now < 1e-13 or (stalled and mu_now < 1e-8):
                 cand = ratio > 1.0
                 if last_cand is not None and np.array_equal(cand, last_cand):
