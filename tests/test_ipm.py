@@ -292,3 +292,16 @@ def test_walls_hexagon_whose_final_set_drops_a_weak_structure_is_certified():
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     _agree(ref, sol)
+
+
+@pytest.mark.validation
+def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
+    """Periodic 112×112 cell, seed 1, σ11/σ22 = 3 (the paper's sixth biaxial load): the set of iteration 21
+    misses a chain of two contacts of 4.6e-5 f_s (equilibrium residual 1.2e-8, just above tolerance) that the
+    mending rounds do not find; the set widened by the iteration's undecided contacts gives HiGHS's solution
+    (before session 4 the interior point ran to its 80-iteration cap and the sweep fell back to HiGHS)."""
+    from forcechain.solvers.ipm import biaxial_stresses
+    p = fc.assemble(fc.periodic_cell(112, 112, alpha=0.01, seed=1), "periodic", biaxial_stresses()[5])
+    sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
+    ref = fc.solve(p, method="highs-ds").raise_for_status()
+    _agree(ref, sol)

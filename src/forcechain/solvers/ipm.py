@@ -441,6 +441,12 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             if undecided == 0 or early or mu_now < 1e-13 or (stalled and mu_now < 1e-8):
                 cand = ratio > 1.0
                 if last_cand is not None and np.array_equal(cand, last_cand):
+                    if first_fail is None and mu_now < 1e-12:
+                        # converged onto a set that already failed (found at a larger μ): the count of
+                        # AFTER_FAIL_ITERATIONS starts here too. Measured at n = 12 544, σ11/σ22 = 3: the set
+                        # of iteration 21 (μ = 2e-11) failed, μ then fell to 1e-21 with the same set while the
+                        # primal residual grew from 1e-7 to 1e-2, up to the cap of 80 iterations
+                        first_fail = it
                     continue  # the same set already failed its certificate: iterate on
                 attempts += 1
                 last_cand = cand
@@ -452,6 +458,20 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     return sol
                 last_msg = sol.message
                 tried.add(cand.tobytes())
+                # the set widened by the undecided contacts: a weak structure the set misses is often among them.
+                # Its exact solve gives the extra contacts' forces, and repair_rounds drops those ≤ 0. Measured at
+                # n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2 contacts of
+                # 4.6e-5 f_s (equilibrium residual 1.2e-8, just above the certificate's 1e-8) that the mending rounds
+                # did not find (HiGHS then took 138 s); its 2 undecided contacts were that chain (4.8 s in all)
+                wide = ratio > 1.0 / decide_ratio
+                if (wide & ~cand).any() and wide.tobytes() not in tried:
+                    tried.add(wide.tobytes())
+                    sol_w = finish(problem, np.where(wide, f, 0.0) * fs, U * hs, "ipm", t0, it, _version(ne.backend),
+                                   tol, f"interior point: the set of iteration {it} failed, widened by its "
+                                   f"{int((wide & ~cand).sum())} undecided contact(s)", trajectory=_traj_arrays(traj),
+                                   active=wide)
+                    if sol_w.success:
+                        return sol_w
                 for it_h, mu_h, mask, f_h, U_h in reversed(history):  # the sets of the iterations before
                     if mask.tobytes() in tried:
                         continue
