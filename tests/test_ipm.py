@@ -305,3 +305,27 @@ def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     _agree(ref, sol)
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+def test_pardiso_keeps_the_thread_count_of_its_analysis(monkeypatch):
+    """PARDISO keeps per-thread state from its analysis: a factor made with MKL's default count keeps it
+    when MKL's global count changes before its factorisation (as threadpoolctl does in solve_ipm), and
+    solves correctly; below PARALLEL_MIN_UNKNOWNS it is one thread unless told otherwise."""
+    from threadpoolctl import threadpool_limits
+    p = fc.assemble(fc.periodic_cell(30, 30, seed=1), "periodic")
+    ne_small = NormalEquations(p)
+    assert ne_small.factor.threads == 1
+    ne_small.free()
+    monkeypatch.setattr(finalize, "PARALLEL_MIN_UNKNOWNS", 0)
+    ne = NormalEquations(p)
+    pinned = ne.factor.threads
+    assert pinned == finalize._load_mkl().MKL_Get_Max_Threads()
+    D = np.random.default_rng(0).uniform(0.5, 2.0, p.n_contacts)
+    with threadpool_limits(1, user_api="blas"):
+        schur = ne.assemble_factor(D, 0.0)
+        assert ne.factor.threads == pinned
+        rhs = np.random.default_rng(1).standard_normal(ne.m)
+        x = ne.solve(schur, D, rhs, refine=0)
+    ne.free()
+    np.testing.assert_allclose(ne.GT(D * ne.G(x)), rhs, atol=1e-9 * np.abs(rhs).max())

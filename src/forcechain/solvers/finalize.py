@@ -98,6 +98,8 @@ def _load_mkl():
             + [ctypes.POINTER(ctypes.c_int32)]
         h.MKL_Set_Num_Threads_Local.restype = ctypes.c_int
         h.MKL_Set_Num_Threads_Local.argtypes = [ctypes.c_int]
+        h.MKL_Get_Max_Threads.restype = ctypes.c_int
+        h.MKL_Get_Max_Threads.argtypes = []
         _MKL = h
         return h
     _MKL = False
@@ -164,9 +166,13 @@ class PardisoFactor:
             raise ImportError(f"MKL PARDISO is not available ({_MKL_ERROR})")
         self._lib = lib
         self.n = int(upper.shape[0])
-        if threads is None and self.n < PARALLEL_MIN_UNKNOWNS:
-            threads = 1
-        self.threads = None if threads is None else max(1, int(threads))
+        if threads is None:
+            # pinned now for every later phase: PARDISO keeps per-thread state from its analysis, and a
+            # caller may change MKL's global count in between (threadpoolctl in the ipm solver does).
+            # Measured at 10⁶ discs: analysis with 2 threads, factorisations with 1 gave an interior point
+            # converging to a wrong, tiny active set
+            threads = 1 if self.n < PARALLEL_MIN_UNKNOWNS else int(lib.MKL_Get_Max_Threads())
+        self.threads = max(1, int(threads))
         self.mtype = int(mtype)
         self.indptr = np.ascontiguousarray(upper.indptr, dtype=np.int32)
         self.indices = np.ascontiguousarray(upper.indices, dtype=np.int32)
@@ -202,13 +208,12 @@ class PardisoFactor:
 
     def _call(self, phase, b, x, nrhs):
         err = ctypes.c_int32(0)
-        threads = self.threads     # the same in every phase: PARDISO keeps per-thread state between phases
-        prev = self._lib.MKL_Set_Num_Threads_Local(threads) if threads else None
+        # the same in every phase: PARDISO keeps per-thread state between phases
+        prev = self._lib.MKL_Set_Num_Threads_Local(self.threads)
         try:
             self._pardiso(phase, b, x, nrhs, err)
         finally:
-            if threads:
-                self._lib.MKL_Set_Num_Threads_Local(prev)
+            self._lib.MKL_Set_Num_Threads_Local(prev)
         if err.value != 0:
             raise PardisoError(f"PARDISO phase {phase}: error {err.value} ({_PARDISO_ERRORS.get(err.value, 'unknown')})")
 
