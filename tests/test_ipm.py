@@ -310,9 +310,9 @@ def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 def test_pardiso_keeps_the_thread_count_of_its_analysis(monkeypatch):
     """PARDISO keeps per-thread state from its analysis: a factor made with MKL's default count keeps it
-    when MKL's global count changes before its factorisation (as threadpoolctl does in solve_ipm), and
+    when MKL's global count changes before its factorisation (as a caller's threadpoolctl may), and
     solves correctly; below PARALLEL_MIN_UNKNOWNS it is one thread unless told otherwise."""
-    from threadpoolctl import threadpool_limits
+    from threadpoolctl import ThreadpoolController
     p = fc.assemble(fc.periodic_cell(30, 30, seed=1), "periodic")
     ne_small = NormalEquations(p)
     assert ne_small.factor.threads == 1
@@ -322,7 +322,7 @@ def test_pardiso_keeps_the_thread_count_of_its_analysis(monkeypatch):
     pinned = ne.factor.threads
     assert pinned == finalize._load_mkl().MKL_Get_Max_Threads()
     D = np.random.default_rng(0).uniform(0.5, 2.0, p.n_contacts)
-    with threadpool_limits(1, user_api="blas"):
+    with ThreadpoolController().select(internal_api="mkl").limit(limits=1):
         schur = ne.assemble_factor(D, 0.0)
         assert ne.factor.threads == pinned
         rhs = np.random.default_rng(1).standard_normal(ne.m)

@@ -59,7 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
@@ -314,9 +314,9 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     if ne.N != problem.n_contacts or ne.m != problem.n_dof:
         raise InputError("normal_equations belong to another sample or boundary condition: build them from this problem")
     try:
-        # numpy's BLAS only sees N × 3 products and 3 × 3 solves here: its threads would only spin
-        # against PARDISO's (measured at n = 10⁴: 4.5 s with them, 2.8 s without)
-        with threadpool_limits(1, user_api="blas"):
+        # numpy's OpenBLAS only sees N × 3 products and 3 × 3 solves here: its threads would only spin
+        # against PARDISO's (measured at n = 10⁴: 4.5 s with them, 2.8 s without). MKL's count is left alone
+        with ThreadpoolController().select(internal_api="openblas").limit(limits=1):
             return _run(problem, ne, tol, max_iter, regularization, step_factor, decide_ratio, correctors,
                         start, progress, t0, _snapshot)
     finally:
