@@ -133,7 +133,8 @@ class PardisoError(RuntimeError):
 #: PardisoFactor with ``threads=None`` uses one OpenMP thread below this many unknowns and MKL's
 #: default (all cores) from it on. Measured on the 2-core machine of the project, shared with other
 #: jobs, whole ipm solves of periodic cells (seed 1, three runs each, alternating): n = 10⁴ discs
-#: (2·10⁴ unknowns) 2.8 s with one thread against 4.5 s with two; n = 10⁵ (2·10⁵) 42 s against 55 s.
+#: (2·10⁴ unknowns) 2.7–3.1 s with one thread against 4.4–4.6 s with two; n = 10⁵ (2·10⁵) 42–59 s
+#: against 55–60 s.
 #: A barrier-synchronised factorisation loses more to a core taken by another process than it
 #: gains from the second core at these sizes. Campaign workers run one thread anyway (Dask sets
 #: OMP_NUM_THREADS = 1 in its worker processes).
@@ -168,9 +169,9 @@ class PardisoFactor:
         self.n = int(upper.shape[0])
         if threads is None:
             # pinned now for every later phase: PARDISO keeps per-thread state from its analysis, and a
-            # caller may change MKL's global count in between (threadpoolctl in the ipm solver does).
+            # caller may change MKL's global count in between (threadpoolctl, mkl.set_num_threads).
             # Measured at 10⁶ discs: analysis with 2 threads, factorisations with 1 gave an interior point
-            # converging to a wrong, tiny active set
+            # converging to a wrong set of a few hundred contacts
             threads = 1 if self.n < PARALLEL_MIN_UNKNOWNS else int(lib.MKL_Get_Max_Threads())
         self.threads = max(1, int(threads))
         self.mtype = int(mtype)

@@ -46,9 +46,11 @@ U = 0 (s = h0 > 0), shifted to balance the products (Mehrotra's shift).
 
 Termination. The iteration stops as soon as the active set is clear: every
 contact is decided by ``f_l/s_l`` being far above or below 1 (strict
-complementarity), then the exact solve on that set and the certificate are
-done by :func:`forcechain.solvers.highs.finish`. If the certificate fails the
-iteration resumes from where it stopped.
+complementarity), or μ < ``EARLY_MU`` with few contacts undecided; then the
+exact solve on that set and the certificate are done by
+:func:`forcechain.solvers.highs.finish`. If the certificate fails, the set
+widened by its undecided contacts and the sets of the last iterations are
+tried, and the iteration resumes from where it stopped.
 """
 from __future__ import annotations
 
