@@ -55,6 +55,7 @@ tried, and the iteration resumes from where it stopped.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 import warnings
 from dataclasses import dataclass
@@ -109,6 +110,12 @@ BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
 def biaxial_stresses(ratios=BIAXIAL_RATIOS, trace: float = 2.0) -> list[tuple[float, float, float]]:
     """Stresses (σ11, σ22, 0) with σ11/σ22 = r and σ11 + σ22 = ``trace``."""
     return [(trace * r / (1 + r), trace / (1 + r), 0.0) for r in ratios]
+
+
+@functools.cache
+def _openblas():
+    """numpy's and scipy's OpenBLAS pools (found once: the scan of the loaded libraries costs ~1 ms a solve)."""
+    return ThreadpoolController().select(internal_api="openblas")
 
 
 def _version(backend: str) -> str:
@@ -318,7 +325,7 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     try:
         # numpy's OpenBLAS only sees N × 3 products and 3 × 3 solves here: its threads would only spin
         # against PARDISO's (measured at n = 10⁴: 4.5 s with them, 2.8 s without). MKL's count is left alone
-        with ThreadpoolController().select(internal_api="openblas").limit(limits=1):
+        with _openblas().limit(limits=1):
             return _run(problem, ne, tol, max_iter, regularization, step_factor, decide_ratio, correctors,
                         start, progress, t0, _snapshot)
     finally:
@@ -460,29 +467,26 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     return sol
                 last_msg = sol.message
                 tried.add(cand.tobytes())
-                # the set widened by the undecided contacts: a weak structure the set misses is often among them.
-                # Its exact solve gives the extra contacts' forces, and repair_rounds drops those ≤ 0. Measured at
-                # n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2 contacts of
+                # then the set widened by the undecided contacts: a weak structure the set misses is often among
+                # them; its exact solve gives the extra contacts' forces, and repair_rounds drops those ≤ 0. Measured
+                # at n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2 contacts of
                 # 4.6e-5 f_s (equilibrium residual 1.2e-8, just above the certificate's 1e-8) that the mending rounds
-                # did not find (HiGHS then took 138 s); its 2 undecided contacts were that chain (4.8 s in all)
+                # did not find (HiGHS then took 138 s); its 2 undecided contacts were that chain (4.8 s in all).
+                # Then the sets of the iterations before, newest first, each from its own iterate
                 wide = ratio > 1.0 / decide_ratio
-                if (wide & ~cand).any() and wide.tobytes() not in tried:
-                    tried.add(wide.tobytes())
-                    sol_w = finish(problem, np.where(wide, f, 0.0) * fs, U * hs, "ipm", t0, it, _version(ne.backend),
-                                   tol, f"interior point: the set of iteration {it} failed, widened by its "
-                                   f"{int((wide & ~cand).sum())} undecided contact(s)", trajectory=_traj_arrays(traj),
-                                   active=wide)
-                    if sol_w.success:
-                        return sol_w
-                for it_h, mu_h, mask, f_h, U_h in reversed(history):  # the sets of the iterations before
+                alternatives = [(wide, f, U, f"widened by its {int((wide & ~cand).sum())} undecided contact(s)")
+                                ] if (wide & ~cand).any() else []
+                alternatives += [(mask, f_h, U_h, f"that of iteration {it_h} (μ = {mu_h:.1e}) is used")
+                                 for it_h, mu_h, mask, f_h, U_h in reversed(history)]
+                for mask, f_a, U_a, how in alternatives:
                     if mask.tobytes() in tried:
                         continue
                     tried.add(mask.tobytes())
-                    sol_h = finish(problem, np.where(mask, f_h, 0.0) * fs, U_h * hs, "ipm", t0, it, _version(ne.backend),
-                                   tol, f"interior point: the set of iteration {it} failed, that of iteration {it_h} "
-                                   f"(μ = {mu_h:.1e}) is used", trajectory=_traj_arrays(traj), active=mask)
-                    if sol_h.success:
-                        return sol_h
+                    sol_a = finish(problem, np.where(mask, f_a, 0.0) * fs, U_a * hs, "ipm", t0, it, _version(ne.backend),
+                                   tol, f"interior point: the set of iteration {it} failed, {how}",
+                                   trajectory=_traj_arrays(traj), active=mask)
+                    if sol_a.success:
+                        return sol_a
                 if first_fail is None and mu_now < 1e-12:  # a set found early may just be premature
                     first_fail = it
                 if attempts >= 4:
