@@ -160,6 +160,38 @@ def test_exact_solve_detects_a_self_stress(highs_solutions):
     assert f is None and "self-stress" in msg
 
 
+def _flower(p, ref):
+    """The 12 contacts among an interior disc and its six neighbours (a rigid cluster of 7 discs, 11 internal
+    degrees of freedom: one self-stress), for the most central disc whose neighbours all carry forces."""
+    ci, cj, deg = p.contact_i, p.contact_j, p.sample.n_neighbors
+    loaded = np.zeros(p.sample.n_discs, dtype=bool)
+    loaded[ci[ref.active]] = loaded[cj[ref.active]] = True
+    for i in np.argsort(np.linalg.norm(p.sample.x - p.sample.center, axis=1)):
+        nb = np.concatenate([cj[ci == i], ci[cj == i]])
+        if nb.size == 6 and loaded[nb].all() and (deg[nb] == 6).all():
+            members = np.append(nb, i)
+            return np.isin(ci, members) & np.isin(cj, members)
+    raise AssertionError("no interior disc with six loaded neighbours")
+
+
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_exact_solve_rejects_a_set_with_a_self_stress_below_the_count(highs_solutions, cid, backend):
+    """k ≤ m contacts with a self-stress (the right set and a rigid flower of 7 discs): rank G_C < k, so no
+    route may return an exact solve; the bordered LU once gave one that closed C only to 5e-5 h_s."""
+    ref = highs_solutions[cid, 0]
+    p = ref.problem
+    flower = _flower(p, ref)
+    assert flower.sum() == 12
+    bad = ref.active | flower
+    assert bad.sum() <= p.n_dof
+    f, U, msg = exact_on_active_set(p, bad, ref.U, backend=backend)
+    assert f is None and "self-stress" in msg
+    idx = np.nonzero(bad)[0]
+    f_b, _, msg_b = finalize._exact_superlu(p, idx, p.G[idx], ref.U)
+    assert f_b is None and "closes C only to" in msg_b
+
+
 def test_backend_name_is_checked():
     p = fc.assemble(fc.hexagon(4, seed=1), "pressure")
     with pytest.raises(InputError, match="backend 'cholmod' is unknown"):

@@ -339,21 +339,44 @@ def _finish_solution(problem, idx, sol, U0):
     return f, U, None
 
 
-def _exact_superlu(problem, idx, Gc, U0, permc_spec):
+#: SuperLU's column ordering of the bordered matrix, by whether the problem has strain columns. Measured
+#: (bordered LU of an interior point's set, seconds): free boundary (no strain columns) COLAMD 0.04 against
+#: MMD_AT_PLUS_A 5.9 (rectangle 60×60, k = 4 823), 0.07 against 25 (hexagon p = 45, k = 7 740), 0.1 against
+#: 54 (p = 50, k = 9 740); with the three dense strain columns MMD_AT_PLUS_A 0.24 against COLAMD 2.8
+#: (periodic 64×64, k = 4 750), 0.11 against 0.20 (walls hexagon p = 40), and COLAMD 33 s at k = 11 669.
+SUPERLU_ORDERING = {False: "COLAMD", True: "MMD_AT_PLUS_A"}
+
+
+def _exact_superlu(problem, idx, Gc, U0, permc_spec=None):
+    """Bordered LU (SuperLU) of ``[[I, G_Cᵀ], [G_C, 0]]``; (f, U, message), f None when C cannot be closed.
+
+    A set with a self-stress (rank G_C < k) makes the matrix singular; SuperLU may still return numbers
+    (rounding keeps its pivots nonzero), but then the closure ``G_C U = h0_C`` fails: measured on a
+    pressure hexagon p = 50, a set with one self-stress (smallest eigenvalue of G_C G_Cᵀ 1e-16 of the
+    largest) was closed only to 5e-5 h_s, its forces were off by O(1) and 1 905 of them ≤ 0. Such an
+    answer is not an exact solve and is not returned.
+    """
     m = problem.G.shape[1]
+    if permc_spec is None:
+        permc_spec = SUPERLU_ORDERING[bool(problem.n_strain)]
     K = sp.bmat([[sp.identity(m, format="csr"), Gc.T], [Gc, None]], format="csc")
     try:
         lu = spla.splu(K, permc_spec=permc_spec)
     except RuntimeError as exc:
         return None, U0, f"active set carries a self-stress (singular bordered matrix: {exc})"
+    r = problem.h0[idx] - Gc @ U0
     rhs = np.zeros((m + idx.size, 2))
     rhs[:m, 0] = problem.F
-    rhs[m:, 1] = problem.h0[idx] - Gc @ U0
+    rhs[m:, 1] = r
     sol = lu.solve(rhs)
     sol += lu.solve(rhs - K @ sol)  # one step of iterative refinement
     f, U, err = _finish_solution(problem, idx, sol, U0)
     if err:
         return None, U0, err
+    closure = float(np.max(np.abs(Gc @ sol[:m, 1] - r), initial=0.0)) / problem.gap_scale
+    if closure > EXACT_RESIDUAL_MAX:
+        return None, U0, (f"active set carries a self-stress (the bordered LU closes C only to {closure:.2g} h_s: "
+                          f"rank G_C < {idx.size})")
     return f, U, "exact solve on the active set (SuperLU)"
 
 
@@ -743,7 +766,7 @@ def _exact_gram(problem, idx, U0, backend):
                       f"positive definite, so no self-stress{what})")
 
 
-def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A", backend: str = "auto"):
+def exact_on_active_set(problem, active, U0, *, permc_spec: str | None = None, backend: str = "auto"):
     """Exact (f, U) on the active set C; returns (force, U, message), force None on failure.
 
     The equations are ``G_Cᵀ f_C = F`` (m equations, k = |C| unknowns) and
@@ -770,7 +793,7 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str = "MMD_AT_PLUS_A
 
     ``backend``: ``"auto"`` (PARDISO when MKL loads, else SuperLU),
     ``"pardiso"`` or ``"superlu"``; ``permc_spec`` is SuperLU's ordering of the
-    bordered matrix.
+    bordered matrix (None: ``SUPERLU_ORDERING``, by whether there are strain columns).
     """
     active = np.asarray(active, dtype=bool)
     idx = np.nonzero(active)[0]
