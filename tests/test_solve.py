@@ -227,8 +227,10 @@ def test_right_set_with_overlapping_U_is_mended_without_changing_the_set(bc, mak
 def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not_move(monkeypatch):
     """Drop a whole straight chain (5 contacts of equal force) from C* of a pressure block: the contacts that
     close first along the residual mechanism are others, the least-squares residual stays put, and the rounds
-    stop after REPAIR_STALLS of them instead of spending their whole budget (each round: one factorisation)."""
+    stop after REPAIR_STALLS of them instead of spending their whole budget (each round: one factorisation) when
+    the set is large (REPAIR_STALL_MIN_CONTACTS, lowered here to apply to this block)."""
     from forcechain.solvers import finalize as fz
+    monkeypatch.setattr(fz, "REPAIR_STALL_MIN_CONTACTS", 0)
     ref = solve_ok(fc.rectangle(16, 18, seed=3), "pressure")
     p = ref.problem
     idx = np.nonzero(ref.active)[0]
@@ -250,3 +252,26 @@ def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not
     assert all(abs(residual(f) / r0 - 1) < 1 - fz.REPAIR_PROGRESS for _, f, _, _ in rounds)
     monkeypatch.setattr(fz, "REPAIR_STALLS", 99)
     assert len(list(fz.repair_rounds(p, wrong, f1, U1))) > stalls  # the rule is what stopped them
+    monkeypatch.setattr(fz, "REPAIR_STALLS", stalls)
+    monkeypatch.setattr(fz, "REPAIR_STALL_MIN_CONTACTS", p.n_contacts)
+    assert len(list(fz.repair_rounds(p, wrong, f1, U1))) > stalls  # a set this small keeps its whole budget
+
+
+def test_repair_rounds_mend_a_set_that_is_within_the_tolerance_but_not_exact(monkeypatch):
+    """A set missing its weakest contact carries the load only to the least-squares residual that contact
+    leaves. With the carried threshold raised above that residual (as a 3e-9 residual is below the
+    certificate's 1e-8), the rounds still add contacts along the residual mechanism, leave out those that
+    end without force, and reach C* with its forces; before, such a set was given up at once."""
+    from forcechain.solvers import finalize as fz
+    ref = solve_ok(fc.hexagon(9, seed=2), "pressure", (1.0, 0.7, 0.1))
+    p = ref.problem
+    idx = np.nonzero(ref.active)[0]
+    wrong = ref.active.copy()
+    wrong[idx[np.argmin(ref.force[idx])]] = False
+    f1, U1, _ = fz.exact_on_active_set(p, wrong, ref.U)
+    res = float(np.max(np.abs(p.F - p.G.T @ f1) / fz._equilibrium_scale(p)))
+    assert res > fz.EXACT_RTOL
+    monkeypatch.setattr(fz, "CARRIED_RTOL", 10 * res)
+    hits = [(a, f) for a, f, _, _ in fz.repair_rounds(p, wrong, f1, U1) if np.array_equal(a, ref.active)]
+    assert hits, "the rounds never reached C*"
+    np.testing.assert_allclose(hits[0][1], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)

@@ -825,6 +825,12 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str | None = None, b
 #: periodic 316×316 cell: an interior point's set left 6e-9 and was sent down the add-contacts
 #: branch at the former 1e-10, which made it worse.
 CARRIED_RTOL = CERTIFICATE_TOL
+#: ... and a residual above this is not rounding (exact sets leave 1e-15 to 1e-13, default campaign): a set
+#: within CARRIED_RTOL with nothing else to mend goes to the add-contacts branch instead of being given up.
+#: Measured on a pressure block 56×64 under σ = (0.8, 1.2, 0) (default campaign): the interior point's set
+#: left 3e-9, which the stress of eq. 3, summed over the boundary, turned into 2.7e-8 (the certificate
+#: failed); HiGHS's set had 2 more contacts.
+EXACT_RTOL = 1e-11
 
 #: repair_rounds gives up on a set that does not carry the load once REPAIR_STALLS rounds in a row
 #: have not brought its equilibrium residual below REPAIR_PROGRESS times the round's before: the
@@ -835,9 +841,15 @@ CARRIED_RTOL = CERTIFICATE_TOL
 #: strongest contact lost 0.6–1.9 % of its residual per round until round 6 brought the contact in.
 REPAIR_PROGRESS = 0.999
 REPAIR_STALLS = 2
+#: ... but only on sets of more contacts than this, whose rounds are expensive: below it a round costs well
+#: under a second and the whole budget is cheaper than a HiGHS fall-back. Measured on a pressure block
+#: 56×64 under σ = (1.82, 0.18, 0) (k = 5 184, default campaign): rounds 1–4 moved the residual by 0.05–0.13 %
+#: each, round 5 (16 contacts) carried the load, and the set certified in 1.0 s, where the stall rule sent
+#: the sample to HiGHS (25 s).
+REPAIR_STALL_MIN_CONTACTS = 50_000
 
 
-def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = "auto"):
+def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: int = 8, backend: str = "auto"):
     """Mend an active set that is almost right: yields ``(active, force, U, message)`` once per round.
 
     A method that identifies C from an approximate optimum can misjudge the few
@@ -847,10 +859,13 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     leaves a residual, and this function iterates on the set, one exact solve
     (one factorisation) per round, as a primal–dual active-set method does:
 
-    * if equilibrium fails (the load is not carried by C), the contacts that
-      close first along the mechanism left by C (the least-squares residual r,
-      moved along as in the ratio test of the primal simplex) enter C: 1, 2,
-      4, … of them per round;
+    * if equilibrium fails (the load is not carried by C, ``CARRIED_RTOL``), or
+      holds within the tolerance but above rounding (``EXACT_RTOL``) with
+      nothing else to mend, the contacts that close first along the mechanism
+      left by C (the least-squares residual r, moved along as in the ratio
+      test of the primal simplex) enter C: 1, 2, 4, … of them per round;
+    * if C carries the load exactly and some of its contacts carry no force
+      (none a negative one), those leave C, no force changing;
     * otherwise contacts of C with a force ≤ 0 leave C and contacts outside C
       with a negative gap (an interpenetration) enter it;
     * if all forces are positive and only gaps are negative, the set is right
@@ -861,10 +876,13 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
       h_s; five such rounds certified it.
 
     ``force, U`` are the exact solution on ``active`` that failed its
-    certificate. The caller certifies each yielded solution and stops at the
-    first that passes; the rounds end early when a set repeats, when nothing
-    is left to change, when a set carries a self-stress, or when the contacts
-    added have stopped reducing the equilibrium residual (``REPAIR_STALLS``).
+    certificate. ``rounds`` bounds the rounds that change C and
+    ``close_rounds`` those that close overlaps on U alone (a pressure block
+    56×64 needed 4 and 5). The caller certifies each yielded solution and
+    stops at the first that passes; the rounds end early when a set repeats,
+    when nothing is left to change, when a set carries a self-stress, or, on a
+    large set, when the contacts added have stopped reducing the equilibrium
+    residual (``REPAIR_STALLS``).
     """
     from ..solution import ACTIVE_RTOL
     fs, hs = problem.force_scale, problem.gap_scale
@@ -875,13 +893,47 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
     take = 1
     closing = None  # open contacts closed as constraints on U only (see below)
     prev_worst, stalls = np.inf, 0
-    for r in range(rounds):
+    closed = 0  # rounds that closed overlaps on U alone, budgeted apart from those that change C
+    for r in range(rounds + close_rounds):
+        if r - closed >= rounds:
+            return
         gap = h0 - G @ U
         res = F - G.T @ force
         worst = float(np.max(np.abs(res) / eq_scale, initial=0.0))
+        mend = None  # "add" (ratio test), "swap" (drop forces ≤ 0, add overlaps) or "close" (U only)
         if worst > CARRIED_RTOL:
+            mend = "add"
+        else:
+            neg = active & (force <= ACTIVE_RTOL * fs)
+            pen = ~active & (gap < -1e-12 * hs)
+            if worst <= EXACT_RTOL and neg.any() and float(force[neg].min()) >= -ACTIVE_RTOL * fs:
+                # C carries the load exactly and its contacts without force carry none at all (no negative
+                # one): they leave C and no force changes. Measured on the same block: a set of the rounds
+                # carried the load to 2.6e-15 with 9 such contacts; swapping them for the overlapping ones
+                # spent the rest of the budget
+                active = active & ~neg
+                force = np.where(neg, 0.0, force)
+                neg = np.zeros_like(neg)
+                if not pen.any():
+                    yield active, force, U, f"contacts without force left out; active set mended in {r + 1} round(s)"
+                    continue
+            if (force[neg] < -ACTIVE_RTOL * fs).any() or (neg.any() and pen.any()):
+                mend = "swap"
+            elif pen.any():
+                if closed >= close_rounds:
+                    return
+                mend = "close"
+                closed += 1
+            elif worst > EXACT_RTOL:
+                # within the tolerance but not rounding: a set missing weak contacts, whose residual the
+                # certificate's stress test (eq. 3, a sum over the boundary) can see summed beyond it; the
+                # contacts the ratio test added and that carry no force yet stay
+                mend = "add"
+            else:
+                return  # nothing to mend: the failure is elsewhere
+        if mend == "add":
             stalls = stalls + 1 if worst > REPAIR_PROGRESS * prev_worst else 0
-            if stalls >= REPAIR_STALLS:
+            if stalls >= REPAIR_STALLS and active.sum() > REPAIR_STALL_MIN_CONTACTS:
                 return  # the added contacts do not take up the load: this set is not almost right
             prev_worst = worst
             # the load is not carried. The least-squares residual r = F − G_Cᵀ f is a mechanism of C
@@ -897,24 +949,20 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, backend: str = 
             take *= 2
             new = active.copy()
             new[pick] = True
+        elif mend == "close":
+            # the forces are right (equilibrium holds, all positive); only U overlaps open contacts. U is not
+            # unique on C (its mechanisms: rattlers, sideways slides, floppy groups), and the minimum-norm
+            # correction from the method's U moved a mechanism into a neighbour: close the overlapping contacts
+            # too, as constraints on U alone (cumulatively, so that a mended overlap stays mended), keep f
+            closing = pen if closing is None else closing | pen
+            f_closing, U1, msg = exact_on_active_set(problem, active | closing, U, backend=backend)
+            if f_closing is None:
+                return  # the overlapping contacts cannot all be closed with C (a self-stress): give up
+            U = U1
+            yield active, force, U, (f"{msg} for U on C and {int(closing.sum())} overlapping contact(s); "
+                                     f"active set mended in {r + 1} round(s)")
+            continue
         else:
-            neg = active & (force <= ACTIVE_RTOL * fs)
-            pen = ~active & (gap < -1e-12 * hs)
-            if not (neg.any() or pen.any()):
-                return  # nothing to mend: the failure is elsewhere
-            if not neg.any():
-                # the forces are right (equilibrium holds, all positive); only U overlaps open contacts. U is not
-                # unique on C (its mechanisms: rattlers, sideways slides, floppy groups), and the minimum-norm
-                # correction from the method's U moved a mechanism into a neighbour: close the overlapping contacts
-                # too, as constraints on U alone (cumulatively, so that a mended overlap stays mended), keep f
-                closing = pen if closing is None else closing | pen
-                f_closing, U1, msg = exact_on_active_set(problem, active | closing, U, backend=backend)
-                if f_closing is None:
-                    return  # the overlapping contacts cannot all be closed with C (a self-stress): give up
-                U = U1
-                yield active, force, U, (f"{msg} for U on C and {int(closing.sum())} overlapping contact(s); "
-                                         f"active set mended in {r + 1} round(s)")
-                continue
             new = (active & ~neg) | pen
         key = new.tobytes()
         if key in seen:
