@@ -841,12 +841,13 @@ EXACT_RTOL = 1e-11
 #: strongest contact lost 0.6–1.9 % of its residual per round until round 6 brought the contact in.
 REPAIR_PROGRESS = 0.999
 REPAIR_STALLS = 2
-#: ... but only on sets of more contacts than this, whose rounds are expensive: below it a round costs well
-#: under a second and the whole budget is cheaper than a HiGHS fall-back. Measured on a pressure block
-#: 56×64 under σ = (1.82, 0.18, 0) (k = 5 184, default campaign): rounds 1–4 moved the residual by 0.05–0.13 %
-#: each, round 5 (16 contacts) carried the load, and the set certified in 1.0 s, where the stall rule sent
-#: the sample to HiGHS (25 s).
-REPAIR_STALL_MIN_CONTACTS = 50_000
+#: ... but only on sets of more contacts than this, whose rounds are expensive: below it a round costs a
+#: fraction of a second and the whole budget is cheaper than a HiGHS fall-back. Measured on both sides: a
+#: pressure block 56×64 under σ = (1.82, 0.18, 0) (k = 5 184, default campaign) moved its residual by
+#: 0.05–0.13 % in each of rounds 1–4, round 5 (16 contacts) carried the load, and it certified in 0.7 s, where
+#: the stall rule had sent it to HiGHS (25 s); a periodic 112×112 cell under σ11/σ22 = 3 (k = 14 513) spent
+#: 9 s in eight vain rounds without the rule before its widened set certified in 0.6 s.
+REPAIR_STALL_MIN_CONTACTS = 10_000
 
 
 def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: int = 8, backend: str = "auto"):
@@ -926,8 +927,12 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
                 closed += 1
             elif worst > EXACT_RTOL:
                 # within the tolerance but not rounding: a set missing weak contacts, whose residual the
-                # certificate's stress test (eq. 3, a sum over the boundary) can see summed beyond it; the
-                # contacts the ratio test added and that carry no force yet stay
+                # certificate's stress test (eq. 3, a sum over the boundary) can see summed beyond it. The set
+                # without its contacts that carry no force is offered as it stands (it may certify), and the
+                # ratio test goes on with them, as they may be part of what is missing
+                if neg.any():
+                    yield (active & ~neg, np.where(neg, 0.0, force), U,
+                           f"contacts without force left out; active set mended in {r + 1} round(s)")
                 mend = "add"
             else:
                 return  # nothing to mend: the failure is elsewhere
