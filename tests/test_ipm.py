@@ -116,6 +116,8 @@ def test_exact_solve_backends_and_bordered_form_agree(highs_solutions, cid, back
     f_b, U_b, msg_b = finalize._exact_superlu(p, idx, p.G[idx], U0, "MMD_AT_PLUS_A")
     assert "SuperLU" in msg_b
     np.testing.assert_allclose(f, f_b, rtol=1e-9, atol=1e-11 * p.force_scale)
+    f_c, _, _ = finalize._exact_superlu(p, idx, p.G[idx], U0)  # the default ordering (COLAMD on a free boundary)
+    np.testing.assert_allclose(f_c, f_b, rtol=1e-9, atol=1e-11 * p.force_scale)
     np.testing.assert_allclose(f, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
     # both close every active contact exactly
     for UU in (U, U_b):
