@@ -901,7 +901,8 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
         gap = h0 - G @ U
         res = F - G.T @ force
         worst = float(np.max(np.abs(res) / eq_scale, initial=0.0))
-        mend = None  # "add" (ratio test), "swap" (drop forces ≤ 0, add overlaps) or "close" (U only)
+        forceless_out = f"contacts without force left out; active set mended in {r + 1} round(s)"
+        # mend: "add" (ratio test), "swap" (drop forces ≤ 0, add overlaps) or "close" (U only)
         if worst > CARRIED_RTOL:
             mend = "add"
         else:
@@ -916,7 +917,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
                 force = np.where(neg, 0.0, force)
                 neg = np.zeros_like(neg)
                 if not pen.any():
-                    yield active, force, U, f"contacts without force left out; active set mended in {r + 1} round(s)"
+                    yield active, force, U, forceless_out
                     continue
             if (force[neg] < -ACTIVE_RTOL * fs).any() or (neg.any() and pen.any()):
                 mend = "swap"
@@ -931,8 +932,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
                 # without its contacts that carry no force is offered as it stands (it may certify), and the
                 # ratio test goes on with them, as they may be part of what is missing
                 if neg.any():
-                    yield (active & ~neg, np.where(neg, 0.0, force), U,
-                           f"contacts without force left out; active set mended in {r + 1} round(s)")
+                    yield active & ~neg, np.where(neg, 0.0, force), U, forceless_out
                 mend = "add"
             else:
                 return  # nothing to mend: the failure is elsewhere
