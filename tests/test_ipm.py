@@ -341,13 +341,23 @@ def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
     _agree(ref, sol)
 
 
+@pytest.mark.parametrize("load, n, cores, expected", [
+    (0.0, 10**4, 2, 2), (1.0, 10**4, 2, 2), (1.4, 10**4, 2, 2), (1.6, 10**4, 2, 1), (7.0, 10**4, 2, 1),
+    (7.0, 10**6, 2, 2), (3.0, 10**4, 8, 6), (0.0, 10**4, 1, 1)])
+def test_default_threads_take_the_idle_cores_below_a_million_unknowns(monkeypatch, load, n, cores, expected):
+    """This process counts one in the load average; the rest of it takes cores away (rounded)."""
+    monkeypatch.setattr(finalize.os, "getloadavg", lambda: (load, load, load))
+    assert finalize.default_threads(n, cores) == expected
+
+
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 def test_pardiso_keeps_the_thread_count_of_its_analysis(monkeypatch):
     """PARDISO keeps per-thread state from its analysis: a factor made with MKL's default count keeps it
     when MKL's global count changes before its factorisation (as a caller's threadpoolctl may), and
-    solves correctly; below PARALLEL_MIN_UNKNOWNS it is one thread unless told otherwise."""
+    solves correctly; below PARALLEL_MIN_UNKNOWNS it takes the cores other processes leave idle."""
     from threadpoolctl import ThreadpoolController
     p = fc.assemble(fc.periodic_cell(30, 30, seed=1), "periodic")
+    monkeypatch.setattr(finalize.os, "getloadavg", lambda: (9.0, 9.0, 9.0))  # a busy machine: one thread
     ne_small = NormalEquations(p)
     assert ne_small.factor.threads == 1
     ne_small.free()

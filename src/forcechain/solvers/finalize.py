@@ -130,15 +130,37 @@ class PardisoError(RuntimeError):
     """PARDISO returned a nonzero error code."""
 
 
-#: PardisoFactor with ``threads=None`` uses one OpenMP thread below this many unknowns and MKL's
-#: default (all cores) from it on. Measured on the 2-core machine of the project, shared with other
-#: jobs, whole ipm solves of periodic cells (seed 1, three runs each, alternating): n = 10⁴ discs
-#: (2·10⁴ unknowns) 2.7–3.1 s with one thread against 4.4–4.6 s with two; n = 10⁵ (2·10⁵) 42–59 s
-#: against 55–60 s.
-#: A barrier-synchronised factorisation loses more to a core taken by another process than it
-#: gains from the second core at these sizes. Campaign workers run one thread anyway (Dask sets
-#: OMP_NUM_THREADS = 1 in its worker processes).
+#: PardisoFactor with ``threads=None`` uses MKL's count (all cores, or what MKL_NUM_THREADS / OMP_NUM_THREADS
+#: allow) from this many unknowns on, and below it as many cores as the machine has idle (``default_threads``).
+#: Measured on the project's 2-core machine, whole ipm solves of periodic cells (seed 1, runs alternating):
+#:
+#: * quiet (load average < 1): two threads win at every size, n = 1 024 discs 0.19 s against 0.20 s,
+#:   2 500 0.36 against 0.43, 4 900 0.71 against 0.91, 10⁴ 1.65 against 2.2–2.4, 25 600 14.2 against 16.6,
+#:   50 176 18.1–18.7 against 23.7, 10⁵ 38.5 against 55.1 (session 6);
+#: * shared with other jobs (load average 2–7): one thread wins, n = 10⁴ 2.7–3.1 s against 4.4–4.6 s,
+#:   10⁵ 42–59 s against 55–60 s (session 4): a barrier-synchronised factorisation loses more to a core
+#:   taken by another process than it gains from the second core.
+#:
+#: Campaign workers run one thread anyway (Dask sets OMP_NUM_THREADS = 1 in its worker processes).
 PARALLEL_MIN_UNKNOWNS = 1_000_000
+
+
+def default_threads(n_unknowns: int, max_threads: int) -> int:
+    """PARDISO's thread count for a matrix of ``n_unknowns`` when the caller gives none.
+
+    ``max_threads`` is MKL's count (the cores, or MKL_NUM_THREADS / OMP_NUM_THREADS). From
+    ``PARALLEL_MIN_UNKNOWNS`` on, all of them; below it, those left idle by other processes: the
+    1-minute load average less this process's own running thread, rounded (one thread when the load
+    cannot be read). See ``PARALLEL_MIN_UNKNOWNS`` for the measurements.
+    """
+    max_threads = max(1, int(max_threads))
+    if max_threads == 1 or n_unknowns >= PARALLEL_MIN_UNKNOWNS:
+        return max_threads
+    try:
+        others = max(0.0, os.getloadavg()[0] - 1.0)
+    except (AttributeError, OSError):  # pragma: no cover - no load average on this platform
+        return 1
+    return int(min(max_threads, max(1, round(max_threads - others))))
 
 
 class PardisoFactor:
@@ -154,8 +176,8 @@ class PardisoFactor:
     upper : (n, n) CSR, upper triangle with every diagonal entry stored
         (explicit zeros allowed), sorted column indices.
     mtype : 2 or −2.
-    threads : OpenMP threads of every phase (None: one below ``PARALLEL_MIN_UNKNOWNS`` unknowns,
-        MKL's default, the number of cores, from it on).
+    threads : OpenMP threads of every phase (None: :func:`default_threads`, all cores from
+        ``PARALLEL_MIN_UNKNOWNS`` unknowns on, below it the cores other processes leave idle).
     """
 
     name = "pardiso"
@@ -172,7 +194,7 @@ class PardisoFactor:
             # caller may change MKL's global count in between (threadpoolctl, mkl.set_num_threads).
             # Measured at 10⁶ discs: analysis with 2 threads, factorisations with 1 gave an interior point
             # converging to a wrong set of a few hundred contacts
-            threads = 1 if self.n < PARALLEL_MIN_UNKNOWNS else int(lib.MKL_Get_Max_Threads())
+            threads = default_threads(self.n, lib.MKL_Get_Max_Threads())
         self.threads = max(1, int(threads))
         self.mtype = int(mtype)
         self.indptr = np.ascontiguousarray(upper.indptr, dtype=np.int32)

@@ -288,8 +288,8 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     tol : certificate tolerance (relative residuals).
     max_iter : cap on interior-point iterations (each: one sparse factorisation and 3–8 solves).
     backend : sparse Cholesky: "auto" (PARDISO when MKL loads, else SuperLU), "pardiso", "superlu".
-    threads : PARDISO's OpenMP threads (None: one thread below a million unknowns, MKL's default,
-        all cores, above; see ``finalize.PARALLEL_MIN_UNKNOWNS``).
+    threads : PARDISO's OpenMP threads (None: ``finalize.default_threads``: all cores from a million
+        unknowns on, below that the cores that other processes leave idle).
     regularization : r of the regularised normal matrix ``K + r·diag K`` (see the module docstring).
     step_factor : fraction of the step to the boundary of f ≥ 0, s ≥ 0 taken each iteration.
     decide_ratio : a contact is decided once ``f/s`` (scaled) is above this or below its inverse;
@@ -366,6 +366,24 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     last_msg = "iteration cap reached before the active set was clear"
     history = []   # (iteration, μ, set f/s > 1, f, U) of the last iterations with μ < HISTORY_MU, distinct sets
     tried = set()  # sets already certified in vain
+    history_tried = False
+
+    def history_sets():
+        return [(mask, f_h, U_h, f"that of iteration {it_h} (μ = {mu_h:.1e}) is used")
+                for it_h, mu_h, mask, f_h, U_h in reversed(history)]
+
+    def try_sets(alternatives, it):
+        """Certify each set not tried yet, from its own iterate; the first Solution that passes, or None."""
+        for mask, f_a, U_a, how in alternatives:
+            if mask.tobytes() in tried:
+                continue
+            tried.add(mask.tobytes())
+            sol_a = finish(problem, np.where(mask, f_a, 0.0) * fs, U_a * hs, "ipm", t0, it, _version(ne.backend),
+                           tol, f"interior point: the set of iteration {it} failed, {how}",
+                           trajectory=_traj_arrays(traj), active=mask)
+            if sol_a.success:
+                return sol_a
+        return None
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
     p_scale = np.ones(ne.m)
     if ne.ns:
@@ -447,7 +465,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     del history[:-HISTORY_SETS - 1]
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
             early = mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
-            if undecided == 0 or early or mu_now < 1e-13 or (stalled and mu_now < 1e-8):
+            settled = undecided == 0 or mu_now < 1e-13 or (stalled and mu_now < 1e-8)
+            if settled or early:
                 cand = ratio > 1.0
                 if last_cand is not None and np.array_equal(cand, last_cand):
                     if first_fail is None and mu_now < 1e-12:
@@ -456,6 +475,11 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                         # of iteration 21 (μ = 2e-11) failed, μ then fell to 1e-21 with the same set while the
                         # primal residual grew from 1e-7 to 1e-2, up to the cap of 80 iterations
                         first_fail = it
+                    if settled and not history_tried:  # the same set, now settled: the earlier sets' turn
+                        history_tried = True
+                        sol_a = try_sets(history_sets(), it)
+                        if sol_a is not None:
+                            return sol_a
                     continue  # the same set already failed its certificate: iterate on
                 attempts += 1
                 last_cand = cand
@@ -472,26 +496,28 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 # at n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2 contacts of
                 # 4.6e-5 f_s (equilibrium residual 1.2e-8, just above the certificate's 1e-8) that the mending rounds
                 # did not find (HiGHS then took 138 s); its 2 undecided contacts were that chain (4.8 s in all).
-                # Then the sets of the iterations before, newest first, each from its own iterate
                 wide = ratio > 1.0 / decide_ratio
                 alternatives = [(wide, f, U, f"widened by its {int((wide & ~cand).sum())} undecided contact(s)")
                                 ] if (wide & ~cand).any() else []
-                alternatives += [(mask, f_h, U_h, f"that of iteration {it_h} (μ = {mu_h:.1e}) is used")
-                                 for it_h, mu_h, mask, f_h, U_h in reversed(history)]
-                for mask, f_a, U_a, how in alternatives:
-                    if mask.tobytes() in tried:
-                        continue
-                    tried.add(mask.tobytes())
-                    sol_a = finish(problem, np.where(mask, f_a, 0.0) * fs, U_a * hs, "ipm", t0, it, _version(ne.backend),
-                                   tol, f"interior point: the set of iteration {it} failed, {how}",
-                                   trajectory=_traj_arrays(traj), active=mask)
-                    if sol_a.success:
-                        return sol_a
+                if settled:
+                    # then the sets of the iterations before, newest first, each from its own iterate, but only once
+                    # the iteration has settled: after an early try the next iterations usually decide the undecided
+                    # contacts. Measured on a periodic 160×160 cell (seed 1): the early set of iteration 23 (101
+                    # undecided) carried a self-stress, and it, its widened set and three earlier sets cost 1.75 s
+                    # each (8.8 s of a 14 s solve) before the set of iteration 24 certified in 0.6 s
+                    history_tried = True
+                    alternatives += history_sets()
+                sol_a = try_sets(alternatives, it)
+                if sol_a is not None:
+                    return sol_a
                 if first_fail is None and mu_now < 1e-12:  # a set found early may just be premature
                     first_fail = it
                 if attempts >= 4:
                     break
-
+        if not history_tried:  # stopped before it settled: the earlier sets are tried all the same
+            sol_a = try_sets(history_sets(), it)
+            if sol_a is not None:
+                return sol_a
     finally:
         if bar is not None:
             bar.close()
