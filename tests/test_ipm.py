@@ -194,6 +194,36 @@ def test_exact_solve_rejects_a_set_with_a_self_stress_below_the_count(highs_solu
     assert f_b is None and "closes C only to" in msg_b
 
 
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_solutions, cid):
+    """ExactSolver keeps the bordered LDLᵀ of its first set; a set differing by contacts added and removed
+    is solved by the Schur complement of those changes, with the exact forces and closure, and a set with a
+    self-stress (a rigid flower added) is refused by the update's inertia and by every route."""
+    ref = highs_solutions[cid, 0]
+    p = ref.problem
+    fs, hs = p.force_scale, p.gap_scale
+    on = np.nonzero(ref.active)[0]
+    x = np.random.default_rng(5).choice(on, 4, replace=False)
+    gap = p.h0 - p.G @ ref.U
+    y = np.nonzero(~ref.active)[0][np.argsort(gap[~ref.active])[:2]]  # the two open contacts nearest to closing
+    base = ref.active.copy()
+    base[x] = False
+    base[y] = True
+    with finalize.ExactSolver(p) as exact:
+        f0, _, msg0 = exact(base, ref.U)
+        assert f0 is not None and "nearby" not in msg0 and exact.updates == 0
+        f1, U1, msg1 = exact(ref.active, ref.U)  # from the base: x added, y removed
+        assert exact.updates == 1 and "4 contact(s) added and 2 removed" in msg1
+        np.testing.assert_allclose(f1, ref.force, rtol=0, atol=1e-9 * fs)
+        assert np.abs(p.G[ref.active] @ U1 - p.h0[ref.active]).max() < 1e-10 * hs
+        assert fc.certify(p, f1, U1, ref.active, self_stress_free=True).ok
+        bad = ref.active | _flower(p, ref)
+        assert exact._base.solve(np.nonzero(bad)[0], ref.U) is None
+        f3, _, msg3 = exact(bad, ref.U)
+        assert f3 is None and "self-stress" in msg3 and exact.updates == 1
+
+
 def test_backend_name_is_checked():
     p = fc.assemble(fc.hexagon(4, seed=1), "pressure")
     with pytest.raises(InputError, match="backend 'cholmod' is unknown"):

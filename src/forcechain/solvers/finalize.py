@@ -652,7 +652,7 @@ def _bordered_order(key: np.ndarray, m: int, J=()) -> np.ndarray:
     return np.argsort(key, kind="stable")
 
 
-def _exact_bordered_ldl(problem, idx, U0):
+def _exact_bordered_ldl(problem, idx, U0, keep: bool = False):
     """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
 
     ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
@@ -664,13 +664,16 @@ def _exact_bordered_ldl(problem, idx, U0):
     minimum-norm dU closing C. Unlike the contact-space route, nothing is
     squared: the attainable residual is that of a backward-stable solve, not
     ε·cond(G_C), which is what decides a set at 10⁵ discs and more.
+
+    ``keep``: return (f, U, message, base), base a :class:`_BorderedBase` holding the factor for
+    nearby sets (the caller frees it), instead of freeing the factor.
     """
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
     ns = problem.n_strain
     w = _strain_weights(Gc, ns)
     Gw = (Gc @ sp.diags(w)).tocsr()
-    K = sp.bmat([[sp.identity(m, format="csr"), Gw.T], [Gw, None]], format="csr")
+    K = _bordered_matrix(Gw)
     upper = _upper_with_diagonal(K)
     key = _bordered_keys(Gw, ns)  # the METIS ordering of the discs, once for every choice of J
     fac = None
@@ -686,32 +689,55 @@ def _exact_bordered_ldl(problem, idx, U0):
         fac = None
     if fac is None:
         return None  # no clean proof of rank k: the contact-space route and SuperLU decide
+    ok = False
     try:
-        r = problem.h0[idx] - Gc @ U0
-        rhs = np.zeros((m + k, 2))
-        rhs[:m, 0] = w * problem.F
-        rhs[m:, 1] = r
-        F = problem.F
-        fscale = _equilibrium_scale(problem)
-        GcT = Gc.T.tocsr()
-
-        def errors(sol):
-            f, dU = sol[m:, 0], w * sol[:m, 1]
-            return (float(np.max(np.abs(GcT @ f - F) / fscale, initial=0.0)),
-                    float(np.max(np.abs(Gc @ dU - r), initial=0.0)) / problem.gap_scale)
-        sol = fac.solve(rhs)
-        best, best_err = sol, errors(sol)
-        for _ in range(3):  # iterative refinement on the bordered system's true residual
-            sol = sol + fac.solve(rhs - K @ sol)
-            err = errors(sol)
-            if max(err) < max(best_err):
-                best, best_err = sol, err
-            else:
-                break
+        out = _bordered_answer(problem, idx, Gc, w, U0, fac.solve, K)
+        ok = out is not None
     finally:
-        fac.free()
+        if not (keep and ok):
+            fac.free()
+    if out is None:
+        return None
+    force, U, what = out
+    msg = f"exact solve on the active set (LDLᵀ of the bordered matrix, pardiso; inertia ({m}, {k}), so no self-stress{what})"
+    if keep:
+        return force, U, msg, _BorderedBase(problem, idx, fac, w)
+    return force, U, msg
+
+
+def _bordered_answer(problem, idx, Gc, w, U0, solve, K):
+    """The two answers of the bordered system of C (rows ``idx``, ``Gc = G[idx]``, column weights w).
+
+    ``solve`` applies the inverse of ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (approximately: a factor, or a
+    factor of a nearby set with its Schur complement), ``K`` applies the matrix itself, so that
+    iterative refinement on the true residual brings both answers to what a backward-stable solve
+    gives. Returns (force (N,), U, message tail) or None when C is not closed to ``EXACT_RESIDUAL_MAX``
+    (a set with a self-stress, or a solve too poor to refine).
+    """
+    k, m = Gc.shape
+    r = problem.h0[idx] - Gc @ U0
+    rhs = np.zeros((m + k, 2))
+    rhs[:m, 0] = w * problem.F
+    rhs[m:, 1] = r
+    F = problem.F
+    fscale = _equilibrium_scale(problem)
+    GcT = Gc.T.tocsr()
+
+    def errors(sol):
+        f, dU = sol[m:, 0], w * sol[:m, 1]
+        return (float(np.max(np.abs(GcT @ f - F) / fscale, initial=0.0)),
+                float(np.max(np.abs(Gc @ dU - r), initial=0.0)) / problem.gap_scale)
+    sol = solve(rhs)
+    best, best_err = sol, errors(sol)
+    for _ in range(3):  # iterative refinement on the bordered system's true residual
+        sol = sol + solve(rhs - K @ sol)
+        err = errors(sol)
+        if max(err) < max(best_err):
+            best, best_err = sol, err
+        else:
+            break
     f_err, u_err = best_err
-    if u_err > EXACT_RESIDUAL_MAX:
+    if not u_err <= EXACT_RESIDUAL_MAX:
         return None
     force = np.zeros(problem.n_contacts)
     force[idx] = best[m:, 0]
@@ -719,8 +745,147 @@ def _exact_bordered_ldl(problem, idx, U0):
     if not (np.all(np.isfinite(force)) and np.all(np.isfinite(U))):
         return None
     what = "" if f_err <= EXACT_RESIDUAL_MAX else f"; the load is not carried by this set (least-squares residual {f_err:.2g})"
-    return force, U, (f"exact solve on the active set (LDLᵀ of the bordered matrix, pardiso; inertia ({m}, {k}), "
-                      f"so no self-stress{what})")
+    return force, U, what
+
+
+def _bordered_matrix(Gw: sp.csr_matrix) -> sp.csr_matrix:
+    """``[[I, G_wᵀ], [G_w, 0]]`` in CSR."""
+    m = Gw.shape[1]
+    return sp.bmat([[sp.identity(m, format="csr"), Gw.T], [Gw, None]], format="csr")
+
+
+#: A set C' near a set C0 whose bordered LDLᵀ is at hand is solved through that factor and the Schur
+#: complement of the border columns (one per contact of C' not in C0 and per contact of C0 not in C'),
+#: while there are at most this many of them; beyond, C' is factorised afresh and becomes the base.
+UPDATE_MAX_COLUMNS = 256
+#: ... and the border columns are solved for this many at a time (memory: (m + k) × this many floats).
+UPDATE_BLOCK = 64
+
+
+class _BorderedBase:
+    r"""The bordered LDLᵀ of one active set C0, kept to solve nearby sets by their border columns.
+
+    A set ``C' = (C0 \ R) ∪ A`` has the bordered matrix of C0 extended by one
+    column per change: for a contact a of A, ``[W g_aᵀ; 0]`` (its row of G in the
+    U block), for a contact r of R, the unit vector of its force ``e_r`` (with
+    the row ``e_rᵀ`` this pins f_r = 0 and frees r's closure through its
+    multiplier). With K0 the bordered matrix of C0 and B the border columns,
+
+        [[K0, B], [Bᵀ, 0]] [z; y] = [b; c]:   S y = Bᵀ K0⁻¹ b − c,  z = K0⁻¹ (b − B y),  S = Bᵀ K0⁻¹ B,
+
+    so a round of :func:`repair_rounds` costs one solve per new border column
+    and two per answer, not a factorisation. S is kept between calls and grows
+    by the new columns only. By Haynsworth's inertia additivity the bordered
+    matrix of C' has inertia (m, |C'|), i.e. C' carries no self-stress, iff S
+    has |A| positive and |R| negative eigenvalues; that and the closure of C'
+    (refined on the true residual of C''s own bordered matrix) are checked.
+    """
+
+    def __init__(self, problem, idx, fac, w):
+        self.problem, self.idx, self.fac, self.w = problem, idx, fac, w
+        self.m = problem.G.shape[1]
+        self.k = idx.size
+        self.pos = np.full(problem.n_contacts, -1, dtype=np.int64)
+        self.pos[idx] = np.arange(self.k)
+        self.keys = np.zeros(0, dtype=np.int64)  # border columns: c ≥ 0 adds contact c, −1 − c removes contact c
+        self.S = np.zeros((0, 0))
+
+    def _columns(self, keys) -> sp.csc_matrix:
+        """The border columns of ``keys``, in that order ((m + k) × len(keys))."""
+        m, k = self.m, self.k
+        j_add = np.nonzero(keys >= 0)[0]
+        j_rem = np.nonzero(keys < 0)[0]
+        Ga = (self.problem.G[keys[j_add]] @ sp.diags(self.w)).tocoo()
+        rows = np.concatenate([Ga.col, m + self.pos[-1 - keys[j_rem]]])
+        cols = np.concatenate([j_add[Ga.row], j_rem])
+        data = np.concatenate([Ga.data, np.ones(j_rem.size)])
+        return sp.csc_matrix((data, (rows, cols)), shape=(m + k, keys.size))
+
+    def _update(self, keys):
+        keep = np.isin(self.keys, keys)
+        self.keys, self.S = self.keys[keep], self.S[np.ix_(keep, keep)]
+        new = keys[~np.isin(keys, self.keys)]
+        if new.size:
+            Bo, Bn = self._columns(self.keys), self._columns(new)
+            Son = np.zeros((self.keys.size, new.size))
+            Snn = np.zeros((new.size, new.size))
+            for j in range(0, new.size, UPDATE_BLOCK):
+                X = self.fac.solve(Bn[:, j:j + UPDATE_BLOCK].toarray())
+                Son[:, j:j + UPDATE_BLOCK] = (Bo.T @ X) if self.keys.size else 0.0
+                Snn[:, j:j + UPDATE_BLOCK] = Bn.T @ X
+            self.S = np.block([[self.S, Son], [Son.T, Snn]])
+            self.keys = np.concatenate([self.keys, new])
+
+    def solve(self, idx_new, U0):
+        """(force, U, message) on the set ``idx_new`` (sorted), or None (too far from C0, a self-stress, or
+        not closed): the caller then factorises C' afresh."""
+        idx_new = np.asarray(idx_new, dtype=np.int64)
+        in_new = np.zeros(self.problem.n_contacts, dtype=bool)
+        in_new[idx_new] = True
+        add = idx_new[self.pos[idx_new] < 0]
+        rem = self.idx[~in_new[self.idx]]
+        if add.size + rem.size > UPDATE_MAX_COLUMNS:
+            return None
+        keys = np.concatenate([add, -1 - rem])
+        self._update(keys)
+        order = np.argsort(self.keys)  # self.keys holds exactly keys now, in its own order
+        sel = order[np.searchsorted(self.keys[order], keys)]
+        S = self.S[np.ix_(sel, sel)]
+        na = add.size
+        if keys.size:
+            ev = np.linalg.eigvalsh(0.5 * (S + S.T))
+            scale = max(float(np.abs(ev).max()), 1e-300)
+            if (np.count_nonzero(ev > 1e-14 * scale) != na
+                    or np.count_nonzero(ev < -1e-14 * scale) != rem.size):
+                return None  # the bordered matrix of C' is singular or has the wrong inertia: a self-stress
+            S_lu = _dense_lu(S)
+        B = self._columns(keys)
+        m, k = self.m, self.k
+        n_new = idx_new.size
+        # positions in the extended unknowns of C''s contacts: kept ones in the C0 block, added ones in the border
+        kept_pos = self.pos[idx_new]
+        is_add = kept_pos < 0
+        add_slot = np.searchsorted(add, idx_new[is_add])  # add is sorted (idx_new is)
+        solve0 = self.fac.solve
+
+        def solve_new(rhs):  # rhs of C''s own bordered system (m + |C'|, 2) → its solution
+            b = np.zeros((m + k, rhs.shape[1]))
+            b[:m] = rhs[:m]
+            b[m + kept_pos[~is_add]] = rhs[m:][~is_add]
+            c = np.zeros((keys.size, rhs.shape[1]))
+            c[add_slot] = rhs[m:][is_add]
+            if keys.size:
+                y = _dense_solve(S_lu, B.T @ solve0(b) - c)
+                z = solve0(b - B @ y)
+            else:
+                y, z = c, solve0(b)
+            out = np.empty((m + n_new, rhs.shape[1]))
+            out[:m] = z[:m]
+            out[m:][~is_add] = z[m + kept_pos[~is_add]]
+            out[m:][is_add] = y[add_slot]
+            return out
+        Gc = self.problem.G[idx_new].tocsr()
+        Gw = (Gc @ sp.diags(self.w)).tocsr()
+        got = _bordered_answer(self.problem, idx_new, Gc, self.w, U0, solve_new, _bordered_matrix(Gw))
+        if got is None:
+            return None
+        force, U, what = got
+        return force, U, (f"exact solve on the active set (LDLᵀ of a nearby set's bordered matrix, pardiso, bordered "
+                          f"by the {na} contact(s) added and {rem.size} removed; inertia ({m}, {n_new}), so no "
+                          f"self-stress{what})")
+
+    def free(self):
+        self.fac.free()
+
+
+def _dense_lu(S):
+    import scipy.linalg as sla
+    return sla.lu_factor(S)
+
+
+def _dense_solve(lu, b):
+    import scipy.linalg as sla
+    return sla.lu_solve(lu, b)
 
 
 def _exact_gram(problem, idx, U0, backend):
@@ -817,27 +982,75 @@ def exact_on_active_set(problem, active, U0, *, permc_spec: str | None = None, b
     ``"pardiso"`` or ``"superlu"``; ``permc_spec`` is SuperLU's ordering of the
     bordered matrix (None: ``SUPERLU_ORDERING``, by whether there are strain columns).
     """
-    active = np.asarray(active, dtype=bool)
-    idx = np.nonzero(active)[0]
-    U0 = np.asarray(U0, dtype=np.float64)
-    if idx.size == 0:
-        return None, U0, "empty active set"
-    name = resolve_backend(backend)
-    if idx.size > problem.n_dof:
-        return None, U0, (f"active set carries a self-stress ({idx.size} active contacts > "
-                          f"{problem.n_dof} degrees of freedom)")
-    out = _exact_bordered_ldl(problem, idx, U0) if name == "pardiso" else None
-    if out is None:
-        out = _exact_gram(problem, idx, U0, name)
-    if out is not None:
-        return out
-    if name == "pardiso" and idx.size > BORDERED_MAX_CONTACTS:
-        # SuperLU's LU of the bordered matrix takes minutes here (140–385 s at 10⁵ discs) and repair
-        # rounds or an interior point's later sets would call it again and again: give up on this set
-        return None, U0, (f"no exact solve on this set: the bordered LDLᵀ lost a pivot and the contact-space "
-                          f"route did not converge ({idx.size} contacts; SuperLU is not tried above "
-                          f"{BORDERED_MAX_CONTACTS})")
-    return _exact_superlu(problem, idx, problem.G[idx], U0, permc_spec)
+    with ExactSolver(problem, backend=backend, permc_spec=permc_spec, reuse=False) as exact:
+        return exact(active, U0)
+
+
+class ExactSolver:
+    """Exact solves (:func:`exact_on_active_set`) on a sequence of nearby active sets of one problem.
+
+    With ``reuse`` (and PARDISO), the bordered LDLᵀ of the first set solved by it
+    is kept, and a later set that differs from it by at most ``UPDATE_MAX_COLUMNS``
+    contacts is solved through that factor and the Schur complement of its
+    changes (:class:`_BorderedBase`): what :func:`repair_rounds` needs, one
+    factorisation for all its rounds instead of one per round. A set that is too
+    far, or whose update fails its checks, is solved afresh and becomes the base.
+    Use as a context manager (or call :meth:`close`) to free the kept factor.
+    """
+
+    def __init__(self, problem, *, backend: str = "auto", permc_spec: str | None = None, reuse: bool = True):
+        self.problem = problem
+        self.backend = resolve_backend(backend)
+        self.permc_spec = permc_spec
+        self.reuse = reuse and self.backend == "pardiso"
+        self._base = None
+        self.updates = 0  # solves done through the kept factor
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        if self._base is not None:
+            self._base.free()
+            self._base = None
+
+    def __call__(self, active, U0):
+        problem = self.problem
+        active = np.asarray(active, dtype=bool)
+        idx = np.nonzero(active)[0]
+        U0 = np.asarray(U0, dtype=np.float64)
+        if idx.size == 0:
+            return None, U0, "empty active set"
+        name = self.backend
+        if idx.size > problem.n_dof:
+            return None, U0, (f"active set carries a self-stress ({idx.size} active contacts > "
+                              f"{problem.n_dof} degrees of freedom)")
+        if self._base is not None:
+            out = self._base.solve(idx, U0)
+            if out is not None:
+                self.updates += 1
+                return out
+        out = None
+        if name == "pardiso":
+            out = _exact_bordered_ldl(problem, idx, U0, keep=self.reuse)
+            if out is not None and self.reuse:
+                self.close()
+                self._base = out[3]
+                out = out[:3]
+        if out is None:
+            out = _exact_gram(problem, idx, U0, name)
+        if out is not None:
+            return out
+        if name == "pardiso" and idx.size > BORDERED_MAX_CONTACTS:
+            # SuperLU's LU of the bordered matrix takes minutes here (140–385 s at 10⁵ discs) and repair
+            # rounds or an interior point's later sets would call it again and again: give up on this set
+            return None, U0, (f"no exact solve on this set: the bordered LDLᵀ lost a pivot and the contact-space "
+                              f"route did not converge ({idx.size} contacts; SuperLU is not tried above "
+                              f"{BORDERED_MAX_CONTACTS})")
+        return _exact_superlu(problem, idx, problem.G[idx], U0, self.permc_spec)
 
 
 # --------------------------------------------------------------------------- active-set repair
@@ -872,7 +1085,8 @@ REPAIR_STALLS = 2
 REPAIR_STALL_MIN_CONTACTS = 10_000
 
 
-def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: int = 8, backend: str = "auto"):
+def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: int = 8, backend: str = "auto",
+                  exact: "ExactSolver | None" = None):
     """Mend an active set that is almost right: yields ``(active, force, U, message)`` once per round.
 
     A method that identifies C from an approximate optimum can misjudge the few
@@ -906,7 +1120,14 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
     when nothing is left to change, when a set carries a self-stress, or, on a
     large set, when the contacts added have stopped reducing the equilibrium
     residual (``REPAIR_STALLS``).
+
+    ``exact``: the :class:`ExactSolver` to use (the caller's, holding the factor of the set that failed, so
+    that the rounds are Schur-complement updates of it); None: one of its own, freed when the rounds end.
     """
+    if exact is None:
+        with ExactSolver(problem, backend=backend) as own:
+            yield from repair_rounds(problem, active, force, U, rounds=rounds, close_rounds=close_rounds, exact=own)
+        return
     from ..solution import ACTIVE_RTOL
     fs, hs = problem.force_scale, problem.gap_scale
     G, h0, F = problem.G, problem.h0, problem.F
@@ -982,7 +1203,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
             # correction from the method's U moved a mechanism into a neighbour: close the overlapping contacts
             # too, as constraints on U alone (cumulatively, so that a mended overlap stays mended), keep f
             closing = pen if closing is None else closing | pen
-            f_closing, U1, msg = exact_on_active_set(problem, active | closing, U, backend=backend)
+            f_closing, U1, msg = exact(active | closing, U)
             if f_closing is None:
                 return  # the overlapping contacts cannot all be closed with C (a self-stress): give up
             U = U1
@@ -995,7 +1216,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
         if key in seen:
             return
         seen.add(key)
-        f1, U1, msg = exact_on_active_set(problem, new, U, backend=backend)
+        f1, U1, msg = exact(new, U)
         if f1 is None:
             return
         active, force, U = new, f1, U1

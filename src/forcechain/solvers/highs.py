@@ -19,7 +19,7 @@ import numpy as np
 from ..certificate import CERTIFICATE_TOL, certify
 from ..errors import InputError
 from ..solution import ACTIVE_RTOL, Solution
-from .finalize import exact_on_active_set, repair_rounds
+from .finalize import ExactSolver, repair_rounds
 
 HIGHS_VERSION = f"highspy {_pkg_version('highspy')}"
 
@@ -107,19 +107,20 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
     """
     fs = problem.force_scale
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
-    f1, U1, msg = exact_on_active_set(problem, active, U0)
-    if f1 is not None:
-        cert = certify(problem, f1, U1, active, tol, self_stress_free=True)
-        if cert.ok:
-            return Solution(problem, f1, U1, active, name, "optimal", f"{what}; {msg}; certified",
-                            cert, time.perf_counter() - t0, iterations, version, trajectory)
-        for a2, f2, U2, msg2 in repair_rounds(problem, active, f1, U1):
-            if (a2 & (f2 <= ACTIVE_RTOL * fs)).any():
-                continue  # certified perhaps, but with closed contacts that carry no force: drop them first
-            cert2 = certify(problem, f2, U2, a2, tol, self_stress_free=True)
-            if cert2.ok:
-                return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}; certified",
-                                cert2, time.perf_counter() - t0, iterations, version, trajectory)
+    with ExactSolver(problem) as exact:  # its factor of this set serves the mending rounds
+        f1, U1, msg = exact(active, U0)
+        if f1 is not None:
+            cert = certify(problem, f1, U1, active, tol, self_stress_free=True)
+            if cert.ok:
+                return Solution(problem, f1, U1, active, name, "optimal", f"{what}; {msg}; certified",
+                                cert, time.perf_counter() - t0, iterations, version, trajectory)
+            for a2, f2, U2, msg2 in repair_rounds(problem, active, f1, U1, exact=exact):
+                if (a2 & (f2 <= ACTIVE_RTOL * fs)).any():
+                    continue  # certified perhaps, but with closed contacts that carry no force: drop them first
+                cert2 = certify(problem, f2, U2, a2, tol, self_stress_free=True)
+                if cert2.ok:
+                    return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}; certified",
+                                    cert2, time.perf_counter() - t0, iterations, version, trajectory)
     cert0 = certify(problem, f0, U0, active, tol)
     if cert0.ok:
         return Solution(problem, f0, U0, active, name, "optimal", f"{what}; certified ({msg} not used)",
