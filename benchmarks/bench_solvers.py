@@ -116,7 +116,7 @@ def main(argv=None):
     ap.add_argument("--highs-time-limit", type=float, default=1200.0, help="linprog time limit (s)")
     ap.add_argument("--sweep", type=int, nargs="*", default=[], help="NX at which to time the 7-load sweep")
     ap.add_argument("--repeat", type=int, default=1, help="ipm runs per size (the median is printed)")
-    ap.add_argument("--threads", type=int, default=0, help="PARDISO threads (0: MKL's default)")
+    ap.add_argument("--threads", type=int, default=0, help="PARDISO threads (0: finalize.default_threads, the idle cores)")
     ap.add_argument("--json", help="also write the raw measurements to this file")
     ap.add_argument("--progress", action="store_true", help="show the interior point's progress bar (stderr)")
     ap.add_argument("--single", nargs=2, metavar=("KIND", "NX"), help=argparse.SUPPRESS)
@@ -135,7 +135,7 @@ def main(argv=None):
     from forcechain.solvers.finalize import resolve_backend
     rows = []
     print(f"# forcechain {fc.__version__}, back end {resolve_backend()}, python {platform.python_version()}, "
-          f"{os.cpu_count()} cores, threads={args.threads or 'MKL default'}", flush=True)
+          f"{os.cpu_count()} cores, threads={args.threads or 'default (idle cores)'}", flush=True)
     for nx in args.sizes:
         tmp = tempfile.NamedTemporaryFile(suffix=".npy", delete=False).name
         runs = [child("ipm", nx, args, ["--save-active", tmp]) for _ in range(max(1, args.repeat))]

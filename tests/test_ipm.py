@@ -224,6 +224,33 @@ def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_
         assert f3 is None and "self-stress" in msg3 and exact.updates == 1
 
 
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_independent_extension_keeps_the_contacts_that_close_no_self_stress(highs_solutions, cid):
+    """C* less four contacts x, offered x and then open contacts y between discs held by three or more contacts
+    of C* (each closes a self-stress with C*): exactly x joins, and the widened set is C*, solved by the update."""
+    ref = highs_solutions[cid, 0]
+    p = ref.problem
+    on = np.nonzero(ref.active)[0]
+    x = np.sort(np.random.default_rng(7).choice(on, 4, replace=False))
+    held = np.bincount(np.concatenate([p.contact_i[on], p.contact_j[on]]), minlength=p.sample.n_discs) >= 3
+    gap = p.h0 - p.G @ ref.U
+    opens = np.nonzero(~ref.active & held[p.contact_i] & held[p.contact_j])[0]
+    opens = opens[~np.isin(p.contact_i[opens], p.contact_i[x]) & ~np.isin(p.contact_j[opens], p.contact_j[x])]
+    y = opens[np.argsort(gap[opens])[:6]]
+    base = ref.active.copy()
+    base[x] = False
+    with finalize.ExactSolver(p) as exact:
+        assert exact(base, ref.U)[0] is not None
+        assert exact.independent_extension(ref.active, x).size == 0  # not the kept set: nothing to say
+        np.testing.assert_array_equal(np.sort(exact.independent_extension(base, np.concatenate([x, y]))), x)
+        wide = base.copy()
+        wide[exact.independent_extension(base, np.concatenate([x, y]))] = True
+        f, _, msg = exact(wide, ref.U)
+        assert "nearby" in msg
+        np.testing.assert_allclose(f, ref.force, rtol=0, atol=1e-9 * p.force_scale)
+
+
 def test_backend_name_is_checked():
     p = fc.assemble(fc.hexagon(4, seed=1), "pressure")
     with pytest.raises(InputError, match="backend 'cholmod' is unknown"):
@@ -356,6 +383,24 @@ def test_walls_hexagon_whose_final_set_drops_a_weak_structure_is_certified():
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     _agree(ref, sol)
+
+
+@pytest.mark.validation
+def test_an_early_set_with_a_self_stress_does_not_send_the_earlier_sets_to_the_exact_solve(monkeypatch):
+    """Periodic 160×160, seed 1: the early set of iteration 23 (101 undecided) carries a self-stress. The sets of
+    the iterations before are not tried until the iteration settles (they were, at 1.75 s each, before session
+    6): one failed set, then iteration 24's certifies."""
+    from forcechain.solvers import ipm
+    calls = []
+    real = ipm.finish
+    monkeypatch.setattr(ipm, "finish", lambda *a, **k: calls.append(a[6]) or real(*a, **k))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = fc.assemble(fc.periodic_cell(160, 160, alpha=0.01, seed=1), "periodic")
+    sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
+    assert sol.certificate.worst <= 1e-8 and sol.method == "ipm"
+    assert len(calls) <= 2, f"{len(calls)} sets sent to the exact solve, at iterations {calls}"
+    assert "that of iteration" not in sol.message
 
 
 @pytest.mark.validation

@@ -48,6 +48,7 @@ import sys
 from ctypes.util import find_library
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -758,8 +759,9 @@ def _bordered_matrix(Gw: sp.csr_matrix) -> sp.csr_matrix:
 #: complement of the border columns (one per contact of C' not in C0 and per contact of C0 not in C'),
 #: while there are at most this many of them; beyond, C' is factorised afresh and becomes the base.
 UPDATE_MAX_COLUMNS = 256
-#: ... and the border columns are solved for this many at a time (memory: (m + k) × this many floats).
-UPDATE_BLOCK = 64
+#: ... and the border columns are solved in blocks of at most this many floats ((m + k) per column: 64 columns
+#: at 10⁵ discs, 15 at 10⁶, 400 MB a block).
+UPDATE_BLOCK_FLOATS = 50_000_000
 
 
 class _BorderedBase:
@@ -809,10 +811,11 @@ class _BorderedBase:
             Bo, Bn = self._columns(self.keys), self._columns(new)
             Son = np.zeros((self.keys.size, new.size))
             Snn = np.zeros((new.size, new.size))
-            for j in range(0, new.size, UPDATE_BLOCK):
-                X = self.fac.solve(Bn[:, j:j + UPDATE_BLOCK].toarray())
-                Son[:, j:j + UPDATE_BLOCK] = (Bo.T @ X) if self.keys.size else 0.0
-                Snn[:, j:j + UPDATE_BLOCK] = Bn.T @ X
+            step = max(1, min(64, UPDATE_BLOCK_FLOATS // (self.m + self.k)))
+            for j in range(0, new.size, step):
+                X = self.fac.solve(Bn[:, j:j + step].toarray())
+                Son[:, j:j + step] = (Bo.T @ X) if self.keys.size else 0.0
+                Snn[:, j:j + step] = Bn.T @ X
             self.S = np.block([[self.S, Son], [Son.T, Snn]])
             self.keys = np.concatenate([self.keys, new])
 
@@ -838,7 +841,7 @@ class _BorderedBase:
             if (np.count_nonzero(ev > 1e-14 * scale) != na
                     or np.count_nonzero(ev < -1e-14 * scale) != rem.size):
                 return None  # the bordered matrix of C' is singular or has the wrong inertia: a self-stress
-            S_lu = _dense_lu(S)
+            S_lu = sla.lu_factor(S)
         B = self._columns(keys)
         m, k = self.m, self.k
         n_new = idx_new.size
@@ -855,7 +858,7 @@ class _BorderedBase:
             c = np.zeros((keys.size, rhs.shape[1]))
             c[add_slot] = rhs[m:][is_add]
             if keys.size:
-                y = _dense_solve(S_lu, B.T @ solve0(b) - c)
+                y = sla.lu_solve(S_lu, B.T @ solve0(b) - c)
                 z = solve0(b - B @ y)
             else:
                 y, z = c, solve0(b)
@@ -874,18 +877,41 @@ class _BorderedBase:
                           f"by the {na} contact(s) added and {rem.size} removed; inertia ({m}, {n_new}), so no "
                           f"self-stress{what})")
 
+    def independent(self, candidates, rtol: float = 1e-8) -> np.ndarray:
+        """The contacts of ``candidates`` (not in C0, in order of priority, at most ``UPDATE_MAX_COLUMNS``) that
+        can join C0 one after another without a self-stress: greedy pivoted Cholesky of their Schur complement.
+
+        For a contact a outside C0, ``S_aa = (W g_a)ᵀ P (W g_a)`` with P the projector on the mechanisms of
+        C0: the part of its row that C0's rows do not span. Taken in order, a contact joins when what is
+        left of it after those already taken is above ``rtol`` of its row's ``|W g_a|²``; the others would
+        close a self-stress with them and C0.
+        """
+        cand = np.asarray(candidates, dtype=np.int64)
+        cand = cand[self.pos[cand] < 0][:UPDATE_MAX_COLUMNS]
+        if cand.size == 0:
+            return cand
+        self._update(cand)
+        order = np.argsort(self.keys)
+        S = self.S[np.ix_(*(2 * [order[np.searchsorted(self.keys[order], cand)]]))]
+        row2 = np.asarray((self.problem.G[cand] @ sp.diags(self.w)).power(2).sum(axis=1)).ravel()
+        taken = []
+        L = np.zeros((cand.size, cand.size))
+        for j in range(cand.size):
+            d = S[j, j]
+            if taken:
+                y = sla.solve_triangular(L[:len(taken), :len(taken)], S[taken, j], lower=True)
+                d -= float(y @ y)
+            if not d > rtol * row2[j]:
+                continue
+            if taken:
+                L[len(taken), :len(taken)] = y
+            L[len(taken), len(taken)] = np.sqrt(d)
+            taken.append(j)
+        return cand[taken]
+
     def free(self):
         self.fac.free()
 
-
-def _dense_lu(S):
-    import scipy.linalg as sla
-    return sla.lu_factor(S)
-
-
-def _dense_solve(lu, b):
-    import scipy.linalg as sla
-    return sla.lu_solve(lu, b)
 
 
 def _exact_gram(problem, idx, U0, backend):
@@ -1012,6 +1038,14 @@ class ExactSolver:
     def __exit__(self, *exc):
         self.close()
 
+    def independent_extension(self, active, candidates) -> np.ndarray:
+        """Contacts of ``candidates`` (in order of priority) that can join ``active`` without a self-stress, when
+        the kept factor is that of ``active`` (:meth:`_BorderedBase.independent`); else an empty array."""
+        idx = np.nonzero(np.asarray(active, dtype=bool))[0]
+        if self._base is None or not np.array_equal(self._base.idx, idx):
+            return np.zeros(0, dtype=np.int64)
+        return self._base.independent(candidates)
+
     def close(self):
         if self._base is not None:
             self._base.free()
@@ -1076,7 +1110,9 @@ EXACT_RTOL = 1e-11
 #: strongest contact lost 0.6–1.9 % of its residual per round until round 6 brought the contact in.
 REPAIR_PROGRESS = 0.999
 REPAIR_STALLS = 2
-#: ... but only on sets of more contacts than this, whose rounds are expensive: below it a round costs a
+#: ... but only on sets of more contacts than this, whose rounds are expensive (also as Schur-complement updates
+#: of a kept factor: measured without the rule, the update rounds of a periodic 112×112 set under σ11/σ22 = 3
+#: took 12 s in vain, and at 10⁶ discs eight update rounds, 7–36 s each, did not carry the load either): below it a round costs a
 #: fraction of a second and the whole budget is cheaper than a HiGHS fall-back. Measured on both sides: a
 #: pressure block 56×64 under σ = (1.82, 0.18, 0) (k = 5 184, default campaign) moved its residual by
 #: 0.05–0.13 % in each of rounds 1–4, round 5 (16 contacts) carried the load, and it certified in 0.7 s, where

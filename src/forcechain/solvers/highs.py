@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+import contextlib
 import time
 from importlib.metadata import version as _pkg_version
 
@@ -97,17 +98,20 @@ def solve_highs(problem, *, algorithm: str = "simplex", tol: float = CERTIFICATE
     return finish(problem, f_lp, U_lp, name, t0, iters, HIGHS_VERSION, tol, "HiGHS optimal")
 
 
-def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory=None, *, active=None) -> Solution:
+def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory=None, *, active=None,
+           exact: ExactSolver | None = None) -> Solution:
     """Shared ending of every method: active set by force, exact isostatic solve, certificate.
 
     The exact solution is kept when it certifies; otherwise the set is mended by
     :func:`repair_rounds`; otherwise the method's own (f0, U0) is certified and,
     if that fails too, the result is marked failed. ``active`` gives the set
-    directly instead of ``f0 > ACTIVE_RTOL·f_s``.
+    directly instead of ``f0 > ACTIVE_RTOL·f_s``. ``exact``: the caller's
+    :class:`ExactSolver` (kept open, with the factor it holds), else one of its own.
     """
     fs = problem.force_scale
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
-    with ExactSolver(problem) as exact:  # its factor of this set serves the mending rounds
+    with contextlib.nullcontext(exact) if exact is not None else ExactSolver(problem) as exact:
+        # the factor of this set serves the mending rounds
         f1, U1, msg = exact(active, U0)
         if f1 is not None:
             cert = certify(problem, f1, U1, active, tol, self_stress_free=True)

@@ -66,7 +66,7 @@ from threadpoolctl import ThreadpoolController
 
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
-from .finalize import PardisoError, resolve_backend, symmetric_factor
+from .finalize import ExactSolver, PardisoError, resolve_backend, symmetric_factor
 from .highs import finish
 
 __all__ = ["solve_ipm", "solve_load_sweep", "NormalEquations", "WarmStart", "BIAXIAL_RATIOS", "biaxial_stresses"]
@@ -102,6 +102,12 @@ HISTORY_SETS = 4
 EARLY_MU = 1e-9
 EARLY_UNDECIDED = 2e-3
 EARLY_UNDECIDED_MAX = 500
+
+#: Without a kept factor of the failed set (whose Schur complement picks the undecided contacts that close no
+#: self-stress), it is retried widened by all its undecided contacts only when there are at most this many: each
+#: one beyond those the set misses adds a self-stress. Measured: 2 undecided at n = 12 544 (σ11/σ22 = 3) were the
+#: missing chain; 70 at 160×160 (1.3 s) and 293 at 1000×1000 (176 s) gave sets with a self-stress.
+WIDEN_MAX_UNDECIDED = 32
 
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
@@ -372,7 +378,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
         return [(mask, f_h, U_h, f"that of iteration {it_h} (μ = {mu_h:.1e}) is used")
                 for it_h, mu_h, mask, f_h, U_h in reversed(history)]
 
-    def try_sets(alternatives, it):
+    def try_sets(alternatives, it, exact=None):
         """Certify each set not tried yet, from its own iterate; the first Solution that passes, or None."""
         for mask, f_a, U_a, how in alternatives:
             if mask.tobytes() in tried:
@@ -380,7 +386,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             tried.add(mask.tobytes())
             sol_a = finish(problem, np.where(mask, f_a, 0.0) * fs, U_a * hs, "ipm", t0, it, _version(ne.backend),
                            tol, f"interior point: the set of iteration {it} failed, {how}",
-                           trajectory=_traj_arrays(traj), active=mask)
+                           trajectory=_traj_arrays(traj), active=mask, exact=exact)
             if sol_a.success:
                 return sol_a
         return None
@@ -484,21 +490,36 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 attempts += 1
                 last_cand = cand
                 f0 = np.where(cand, f, 0.0) * fs
-                sol = finish(problem, f0, U * hs, "ipm", t0, it, _version(ne.backend), tol,
-                             f"interior point{' (warm start)' if start is not None else ''}: "
-                             f"active set clear after {it} iterations", trajectory=_traj_arrays(traj))
-                if sol.success:
-                    return sol
-                last_msg = sol.message
-                tried.add(cand.tobytes())
-                # then the set widened by the undecided contacts: a weak structure the set misses is often among
-                # them; its exact solve gives the extra contacts' forces, and repair_rounds drops those ≤ 0. Measured
-                # at n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2 contacts of
-                # 4.6e-5 f_s (equilibrium residual 1.2e-8, just above the certificate's 1e-8) that the mending rounds
-                # did not find (HiGHS then took 138 s); its 2 undecided contacts were that chain (4.8 s in all).
-                wide = ratio > 1.0 / decide_ratio
-                alternatives = [(wide, f, U, f"widened by its {int((wide & ~cand).sum())} undecided contact(s)")
-                                ] if (wide & ~cand).any() else []
+                with ExactSolver(problem, backend=ne.backend) as exact:  # cand's factor also serves its widened set
+                    sol = finish(problem, f0, U * hs, "ipm", t0, it, _version(ne.backend), tol,
+                                 f"interior point{' (warm start)' if start is not None else ''}: "
+                                 f"active set clear after {it} iterations", trajectory=_traj_arrays(traj), exact=exact)
+                    if sol.success:
+                        return sol
+                    last_msg = sol.message
+                    tried.add(cand.tobytes())
+                    # then the set widened by the undecided contacts: a weak structure the set misses is often among
+                    # them; its exact solve gives the extra contacts' forces, and repair_rounds drops those ≤ 0.
+                    # Measured at n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2
+                    # contacts of 4.6e-5 f_s (equilibrium residual 1.2e-8, just above the certificate's 1e-8) that the
+                    # mending rounds did not find (HiGHS then took 138 s); its 2 undecided contacts were that chain
+                    # (4.8 s in all). Only those undecided contacts join that close no self-stress with the set and
+                    # those of larger f/s (ExactSolver.independent_extension, through cand's kept factor); without
+                    # that factor, all of them, if at most WIDEN_MAX_UNDECIDED
+                    pool = np.nonzero((ratio > 1.0 / decide_ratio) & ~cand)[0]
+                    pool = pool[np.argsort(-ratio[pool], kind="stable")]
+                    join = exact.independent_extension(cand, pool) if pool.size else pool
+                    wide = cand.copy()
+                    if join.size:
+                        wide[join] = True
+                        sol_a = try_sets([(wide, f, U, f"widened by {join.size} of its {pool.size} undecided contact(s) "
+                                                       f"(those independent of it)")], it, exact)
+                        if sol_a is not None:
+                            return sol_a
+                alternatives = []
+                if not join.size and 0 < pool.size <= WIDEN_MAX_UNDECIDED:
+                    wide[pool] = True
+                    alternatives = [(wide, f, U, f"widened by its {pool.size} undecided contact(s)")]
                 if settled:
                     # then the sets of the iterations before, newest first, each from its own iterate, but only once
                     # the iteration has settled: after an early try the next iterations usually decide the undecided
