@@ -4,6 +4,7 @@ scalable exact solve on the active set, the fallback of method="auto", and load 
 Every comparison is between independent solvers (HiGHS dual simplex versus the interior
 point, PARDISO versus SuperLU) or against an identity; nothing is a stored number.
 """
+import os
 import warnings
 
 import numpy as np
@@ -416,13 +417,29 @@ def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
     _agree(ref, sol)
 
 
-@pytest.mark.parametrize("load, n, cores, expected", [
-    (0.0, 10**4, 2, 2), (1.0, 10**4, 2, 2), (1.4, 10**4, 2, 2), (1.6, 10**4, 2, 1), (7.0, 10**4, 2, 1),
-    (7.0, 10**6, 2, 2), (3.0, 10**4, 8, 6), (0.0, 10**4, 1, 1)])
-def test_default_threads_take_the_idle_cores_below_a_million_unknowns(monkeypatch, load, n, cores, expected):
-    """This process counts one in the load average; the rest of it takes cores away (rounded)."""
-    monkeypatch.setattr(finalize.os, "getloadavg", lambda: (load, load, load))
+@pytest.mark.parametrize("others, n, cores, expected", [
+    (0.0, 10**4, 2, 2), (0.4, 10**4, 2, 2), (1.0, 10**4, 2, 1), (6.0, 10**4, 2, 1),
+    (6.0, 10**6, 2, 2), (2.0, 10**4, 8, 6), (0.0, 10**4, 1, 1)])
+def test_default_threads_take_the_idle_cores_below_a_million_unknowns(monkeypatch, others, n, cores, expected):
+    """Below a million unknowns, the cores that other processes' running threads leave; from it on, all."""
+    monkeypatch.setattr(finalize, "_others_running", lambda: others)
     assert finalize.default_threads(n, cores) == expected
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/loadavg"), reason="Linux /proc")
+def test_other_processes_running_threads_are_counted_without_this_ones():
+    """A spinning child process counts as one running thread of another process; this one's never does."""
+    import subprocess
+    import sys
+    import time
+    child = subprocess.Popen([sys.executable, "-c", "import time\nt = time.time()\nwhile time.time() - t < 20: pass"])
+    try:
+        time.sleep(0.5)
+        busy = max(finalize._others_running() for _ in range(5))
+    finally:
+        child.kill()
+        child.wait()
+    assert busy >= 1.0
 
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
@@ -432,7 +449,7 @@ def test_pardiso_keeps_the_thread_count_of_its_analysis(monkeypatch):
     solves correctly; below PARALLEL_MIN_UNKNOWNS it takes the cores other processes leave idle."""
     from threadpoolctl import ThreadpoolController
     p = fc.assemble(fc.periodic_cell(30, 30, seed=1), "periodic")
-    monkeypatch.setattr(finalize.os, "getloadavg", lambda: (9.0, 9.0, 9.0))  # a busy machine: one thread
+    monkeypatch.setattr(finalize, "_others_running", lambda: 9.0)  # a busy machine: one thread
     ne_small = NormalEquations(p)
     assert ne_small.factor.threads == 1
     ne_small.free()

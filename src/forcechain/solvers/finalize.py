@@ -132,7 +132,7 @@ class PardisoError(RuntimeError):
 
 
 #: PardisoFactor with ``threads=None`` uses MKL's count (all cores, or what MKL_NUM_THREADS / OMP_NUM_THREADS
-#: allow) from this many unknowns on, and below it as many cores as the machine has idle (``default_threads``).
+#: allow) from this many unknowns on, and below it as many cores as other processes leave idle (``default_threads``).
 #: Measured on the project's 2-core machine, whole ipm solves of periodic cells (seed 1, runs alternating):
 #:
 #: * quiet (load average < 1): two threads win at every size, n = 1 024 discs 0.19 s against 0.20 s,
@@ -146,20 +146,40 @@ class PardisoError(RuntimeError):
 PARALLEL_MIN_UNKNOWNS = 1_000_000
 
 
+def _others_running() -> float:
+    """Threads of other processes running or runnable now: /proc/loadavg's count less this process's own
+    threads in state R (Linux); elsewhere the 1-minute load average less one. The snapshot is taken
+    rather than the load average because the average lags by a minute: measured, a benchmark's child
+    process, started right after the test suite, saw a load of 2.5 on an idle machine."""
+    try:
+        with open("/proc/loadavg") as fh:
+            running = int(fh.read().split()[3].split("/")[0])
+        ours = 0
+        for path in glob.glob("/proc/self/task/*/stat"):
+            try:
+                with open(path) as fh:
+                    ours += fh.read().rsplit(")", 1)[1].split()[0] == "R"
+            except (OSError, IndexError):  # pragma: no cover - a thread that ended meanwhile
+                pass
+        return float(max(0, running - max(ours, 1)))
+    except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
+        return max(0.0, os.getloadavg()[0] - 1.0)
+
+
 def default_threads(n_unknowns: int, max_threads: int) -> int:
     """PARDISO's thread count for a matrix of ``n_unknowns`` when the caller gives none.
 
     ``max_threads`` is MKL's count (the cores, or MKL_NUM_THREADS / OMP_NUM_THREADS). From
-    ``PARALLEL_MIN_UNKNOWNS`` on, all of them; below it, those left idle by other processes: the
-    1-minute load average less this process's own running thread, rounded (one thread when the load
-    cannot be read). See ``PARALLEL_MIN_UNKNOWNS`` for the measurements.
+    ``PARALLEL_MIN_UNKNOWNS`` on, all of them; below it, those that other processes leave idle now
+    (:func:`_others_running`, rounded; one thread when that cannot be read). See
+    ``PARALLEL_MIN_UNKNOWNS`` for the measurements.
     """
     max_threads = max(1, int(max_threads))
     if max_threads == 1 or n_unknowns >= PARALLEL_MIN_UNKNOWNS:
         return max_threads
     try:
-        others = max(0.0, os.getloadavg()[0] - 1.0)
-    except (AttributeError, OSError):  # pragma: no cover - no load average on this platform
+        others = _others_running()
+    except (AttributeError, OSError):  # pragma: no cover - no load figure on this platform
         return 1
     return int(min(max_threads, max(1, round(max_threads - others))))
 
@@ -819,6 +839,13 @@ class _BorderedBase:
             self.S = np.block([[self.S, Son], [Son.T, Snn]])
             self.keys = np.concatenate([self.keys, new])
 
+    def _schur(self, keys) -> np.ndarray:
+        """S for the border columns ``keys``, in that order (kept columns reused, new ones solved for)."""
+        self._update(keys)
+        order = np.argsort(self.keys)  # self.keys holds exactly keys now, in its own order
+        sel = order[np.searchsorted(self.keys[order], keys)]
+        return self.S[np.ix_(sel, sel)]
+
     def solve(self, idx_new, U0):
         """(force, U, message) on the set ``idx_new`` (sorted), or None (too far from C0, a self-stress, or
         not closed): the caller then factorises C' afresh."""
@@ -830,10 +857,7 @@ class _BorderedBase:
         if add.size + rem.size > UPDATE_MAX_COLUMNS:
             return None
         keys = np.concatenate([add, -1 - rem])
-        self._update(keys)
-        order = np.argsort(self.keys)  # self.keys holds exactly keys now, in its own order
-        sel = order[np.searchsorted(self.keys[order], keys)]
-        S = self.S[np.ix_(sel, sel)]
+        S = self._schur(keys)
         na = add.size
         if keys.size:
             ev = np.linalg.eigvalsh(0.5 * (S + S.T))
@@ -890,9 +914,7 @@ class _BorderedBase:
         cand = cand[self.pos[cand] < 0][:UPDATE_MAX_COLUMNS]
         if cand.size == 0:
             return cand
-        self._update(cand)
-        order = np.argsort(self.keys)
-        S = self.S[np.ix_(*(2 * [order[np.searchsorted(self.keys[order], cand)]]))]
+        S = self._schur(cand)
         row2 = np.asarray((self.problem.G[cand] @ sp.diags(self.w)).power(2).sum(axis=1)).ravel()
         taken = []
         L = np.zeros((cand.size, cand.size))
