@@ -197,10 +197,11 @@ def test_exact_solve_rejects_a_set_with_a_self_stress_below_the_count(highs_solu
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 @pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
-def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_solutions, cid):
+def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_solutions, cid, monkeypatch):
     """ExactSolver keeps the bordered LDLᵀ of its first set; a set differing by contacts added and removed
     is solved by the Schur complement of those changes, with the exact forces and closure, and a set with a
     self-stress (a rigid flower added) is refused by the update's inertia and by every route."""
+    monkeypatch.setattr(finalize, "UPDATE_MIN_CONTACTS", 0)  # these sets are small: updates made to apply
     ref = highs_solutions[cid, 0]
     p = ref.problem
     fs, hs = p.force_scale, p.gap_scale
@@ -227,9 +228,10 @@ def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 @pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
-def test_independent_extension_keeps_the_contacts_that_close_no_self_stress(highs_solutions, cid):
+def test_independent_extension_keeps_the_contacts_that_close_no_self_stress(highs_solutions, cid, monkeypatch):
     """C* less four contacts x, offered x and then open contacts y between discs held by three or more contacts
     of C* (each closes a self-stress with C*): exactly x joins, and the widened set is C*, solved by the update."""
+    monkeypatch.setattr(finalize, "UPDATE_MIN_CONTACTS", 0)  # these sets are small: updates made to apply
     ref = highs_solutions[cid, 0]
     p = ref.problem
     on = np.nonzero(ref.active)[0]

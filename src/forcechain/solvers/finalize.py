@@ -778,7 +778,13 @@ def _bordered_matrix(Gw: sp.csr_matrix) -> sp.csr_matrix:
 #: A set C' near a set C0 whose bordered LDLᵀ is at hand is solved through that factor and the Schur
 #: complement of the border columns (one per contact of C' not in C0 and per contact of C0 not in C'),
 #: while there are at most this many of them; beyond, C' is factorised afresh and becomes the base.
-UPDATE_MAX_COLUMNS = 256
+#: Measured (one update against one fresh solve of the same set, periodic cells): 10⁵ discs (k = 117 590)
+#: 0.41–0.59 for 1–16 columns, 0.72 for 64, 2.24 for 256; 10⁶ discs 7–28 s for 1–127 columns against 62 s.
+UPDATE_MAX_COLUMNS = 128
+#: ... and only for sets of more contacts than this: below, a fresh bordered LDLᵀ is as cheap as the update's
+#: solves. Measured at 12 544 discs (k = 14 861): 1.06, 0.78, 0.79, 1.51 of a fresh solve (0.22 s) for 1, 4,
+#: 16, 64 columns. The kept factor still serves :meth:`ExactSolver.independent_extension` at every size.
+UPDATE_MIN_CONTACTS = 50_000
 #: ... and the border columns are solved in blocks of at most this many floats ((m + k) per column: 64 columns
 #: at 10⁵ discs, 15 at 10⁶, 400 MB a block).
 UPDATE_BLOCK_FLOATS = 50_000_000
@@ -1038,8 +1044,8 @@ class ExactSolver:
     """Exact solves (:func:`exact_on_active_set`) on a sequence of nearby active sets of one problem.
 
     With ``reuse`` (and PARDISO), the bordered LDLᵀ of the first set solved by it
-    is kept, and a later set that differs from it by at most ``UPDATE_MAX_COLUMNS``
-    contacts is solved through that factor and the Schur complement of its
+    is kept, and a later set of more than ``UPDATE_MIN_CONTACTS`` contacts that differs from it by
+    at most ``UPDATE_MAX_COLUMNS`` contacts is solved through that factor and the Schur complement of its
     changes (:class:`_BorderedBase`): what :func:`repair_rounds` needs, one
     factorisation for all its rounds instead of one per round. A set that is too
     far, or whose update fails its checks, is solved afresh and becomes the base.
@@ -1084,15 +1090,17 @@ class ExactSolver:
         if idx.size > problem.n_dof:
             return None, U0, (f"active set carries a self-stress ({idx.size} active contacts > "
                               f"{problem.n_dof} degrees of freedom)")
-        if self._base is not None:
+        if self._base is not None and idx.size > UPDATE_MIN_CONTACTS:
             out = self._base.solve(idx, U0)
             if out is not None:
                 self.updates += 1
                 return out
         out = None
         if name == "pardiso":
-            out = _exact_bordered_ldl(problem, idx, U0, keep=self.reuse)
-            if out is not None and self.reuse:
+            # a set too small for updates leaves the first set's factor in place (for independent_extension)
+            keep = self.reuse and (self._base is None or idx.size > UPDATE_MIN_CONTACTS)
+            out = _exact_bordered_ldl(problem, idx, U0, keep=keep)
+            if out is not None and keep:
                 self.close()
                 self._base = out[3]
                 out = out[:3]
