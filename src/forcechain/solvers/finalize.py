@@ -1048,8 +1048,10 @@ class ExactSolver:
     at most ``UPDATE_MAX_COLUMNS`` contacts is solved through that factor and the Schur complement of its
     changes (:class:`_BorderedBase`): what :func:`repair_rounds` needs, one
     factorisation for all its rounds instead of one per round. A set that is too
-    far, or whose update fails its checks, is solved afresh and becomes the base.
-    Use as a context manager (or call :meth:`close`) to free the kept factor.
+    far, or whose update fails its checks, is solved afresh and, if it is that
+    large, becomes the base; smaller sets leave the first factor in place, which
+    :meth:`independent_extension` uses at every size. Use as a context manager
+    (or call :meth:`close`) to free the kept factor.
     """
 
     def __init__(self, problem, *, backend: str = "auto", permc_spec: str | None = None, reuse: bool = True):
