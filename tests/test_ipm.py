@@ -396,7 +396,7 @@ def test_an_early_set_with_a_self_stress_does_not_send_the_earlier_sets_to_the_e
     from forcechain.solvers import ipm
     calls = []
     real = ipm.finish
-    monkeypatch.setattr(ipm, "finish", lambda *a, **k: calls.append(a[6]) or real(*a, **k))
+    monkeypatch.setattr(ipm, "finish", lambda *a, **k: calls.append(a[5]) or real(*a, **k))  # a[5]: the iteration
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p = fc.assemble(fc.periodic_cell(160, 160, alpha=0.01, seed=1), "periodic")
@@ -430,7 +430,7 @@ def test_default_threads_take_the_idle_cores_below_a_million_unknowns(monkeypatc
 
 @pytest.mark.skipif(not os.path.exists("/proc/loadavg"), reason="Linux /proc")
 def test_other_processes_running_threads_are_counted_without_this_ones():
-    """A spinning child process counts as one running thread of another process; this one's never does."""
+    """A spinning child process is counted as a running thread of another process."""
     import subprocess
     import sys
     import time
