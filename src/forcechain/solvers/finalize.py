@@ -382,6 +382,12 @@ def _finish_solution(problem, idx, sol, U0):
     return f, U, None
 
 
+def _bordered_matrix(Gw: sp.csr_matrix) -> sp.csr_matrix:
+    """``[[I, G_wᵀ], [G_w, 0]]`` in CSR."""
+    m = Gw.shape[1]
+    return sp.bmat([[sp.identity(m, format="csr"), Gw.T], [Gw, None]], format="csr")
+
+
 #: SuperLU's column ordering of the bordered matrix, by whether the problem has strain columns. Measured
 #: (bordered LU of an interior point's set, seconds): free boundary (no strain columns) COLAMD 0.04 against
 #: MMD_AT_PLUS_A 5.9 (rectangle 60×60, k = 4 823), 0.07 against 25 (hexagon p = 45, k = 7 740), 0.1 against
@@ -402,7 +408,7 @@ def _exact_superlu(problem, idx, Gc, U0, permc_spec=None):
     m = problem.G.shape[1]
     if permc_spec is None:
         permc_spec = SUPERLU_ORDERING[bool(problem.n_strain)]
-    K = sp.bmat([[sp.identity(m, format="csr"), Gc.T], [Gc, None]], format="csc")
+    K = _bordered_matrix(Gc).tocsc()
     try:
         lu = spla.splu(K, permc_spec=permc_spec)
     except RuntimeError as exc:
@@ -769,12 +775,6 @@ def _bordered_answer(problem, idx, Gc, w, U0, solve, K):
     return force, U, what
 
 
-def _bordered_matrix(Gw: sp.csr_matrix) -> sp.csr_matrix:
-    """``[[I, G_wᵀ], [G_w, 0]]`` in CSR."""
-    m = Gw.shape[1]
-    return sp.bmat([[sp.identity(m, format="csr"), Gw.T], [Gw, None]], format="csr")
-
-
 #: A set C' near a set C0 whose bordered LDLᵀ is at hand is solved through that factor and the Schur
 #: complement of the border columns (one per contact of C' not in C0 and per contact of C0 not in C'),
 #: while there are at most this many of them; beyond, C' is factorised afresh and becomes the base.
@@ -939,7 +939,6 @@ class _BorderedBase:
 
     def free(self):
         self.fac.free()
-
 
 
 def _exact_gram(problem, idx, U0, backend):

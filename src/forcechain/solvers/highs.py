@@ -8,9 +8,9 @@ routes to the same unique optimum.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
-import contextlib
 import time
 from importlib.metadata import version as _pkg_version
 
