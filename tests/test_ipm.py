@@ -206,6 +206,25 @@ def test_exact_solve_rejects_a_set_with_a_self_stress_below_the_count(highs_solu
 
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+def test_a_set_whose_ldl_lost_a_pivot_goes_to_superlu_up_to_the_limit(highs_solutions, monkeypatch):
+    """With MKL, a set whose bordered LDLᵀ and contact-space routes both fail is solved by SuperLU in the
+    METIS order, with HiGHS's forces, up to BORDERED_METIS_MAX_CONTACTS contacts; above it the set is given
+    up with a message that names the limit."""
+    ref = highs_solutions["periodic-30x30", 1]
+    p = ref.problem
+    monkeypatch.setattr(finalize, "_exact_bordered_ldl", lambda *a, **k: None)
+    monkeypatch.setattr(finalize, "_exact_gram", lambda *a, **k: None)
+    with finalize.ExactSolver(p) as exact:
+        f, U, msg = exact(ref.active, ref.U)
+    assert f is not None and "SuperLU" in msg
+    np.testing.assert_allclose(f, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+    monkeypatch.setattr(finalize, "BORDERED_METIS_MAX_CONTACTS", int(ref.active.sum()) - 1)
+    with finalize.ExactSolver(p) as exact:
+        f, U, msg = exact(ref.active, ref.U)
+    assert f is None and f"SuperLU is not tried above {int(ref.active.sum()) - 1}" in msg
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 @pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
 def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_solutions, cid, monkeypatch):
     """ExactSolver keeps the bordered LDLᵀ of its first set; a set differing by contacts added and removed

@@ -1,4 +1,6 @@
 """Solutions: certificate, the identities of THEORY.md §5, two HiGHS algorithms, invariances, a hand-solved case."""
+import warnings
+
 import numpy as np
 import pytest
 
@@ -224,11 +226,74 @@ def test_right_set_with_overlapping_U_is_mended_without_changing_the_set(bc, mak
     assert "overlapping contact" in msg2
 
 
+def _straight_chains(problem, active, force, min_len):
+    """Chains of C (a held disc, then discs with exactly two contacts of C on one lattice line and no load,
+    then a held disc) of at least min_len contacts, weakest first: a list of contact index arrays."""
+    n = problem.sample.n_discs
+    ci, cj, cd = problem.contact_i, problem.contact_j, problem.contact_dir.astype(int)
+    deg = np.bincount(ci[active], minlength=n) + np.bincount(cj[active], minlength=n)
+    dd = problem.disc_dof
+    own = (dd >= 0).all(axis=1)
+    loaded = np.zeros(n, dtype=bool)
+    loaded[own] = (np.abs(problem.F[dd[own]]) > 0).any(axis=1)
+    free = (deg == 2) & ~loaded & own
+    by = np.full((n, 4), -1)
+    by[ci, cd] = np.arange(problem.n_contacts)
+    out = []
+    for c in np.nonzero(active & ~free[ci] & free[cj])[0]:
+        chain = [c]
+        while free[cj[chain[-1]]]:
+            k = by[cj[chain[-1]], cd[c]]
+            if k < 0 or not active[k]:
+                break
+            chain.append(k)
+        if not free[cj[chain[-1]]] and len(chain) >= min_len:
+            out.append(np.array(chain))
+    return sorted(out, key=lambda ch: force[ch[0]])
+
+
+@pytest.mark.parametrize(("bc", "sample", "stress"), [
+    ("periodic", lambda: fc.periodic_cell(40, 40, seed=1), (1.0, 1.0, 0.0)),
+    ("periodic", lambda: fc.periodic_cell(40, 40, seed=2), (1.5, 0.5, 0.2)),
+    ("walls", lambda: fc.rectangle(30, 30, seed=1), (1.6, 0.4, 0.2)),
+    ("pressure", lambda: fc.rectangle(30, 30, seed=1), (1.0, 1.0, 0.0)),
+], ids=["periodic", "periodic-sheared", "walls-sheared", "pressure"])
+def test_repair_rounds_bring_back_a_missing_straight_chain_in_one_round(bc, sample, stress):
+    """Drop a straight chain of C* (free discs squeezed between two held ones): its free discs carry no force
+    and no load in the set without it, so the ratio test counts the chain as one candidate (Σ gap over Σ rate)
+    and not its contacts one by one, along the set's true mechanism (the strain part of the least-squares
+    residual refitted, so that G_C v = 0). The first round brings back exactly C* (measured on 112×112 cells:
+    12 of 12 chains; 1 of 12 by the former ratio test)."""
+    from forcechain.certificate import certify
+    from forcechain.solvers import finalize as fz
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = fc.assemble(sample(), bc, stress)
+    ref = fc.solve(p, method="ipm", progress=False).raise_for_status()  # U as an interior point leaves it
+    chains = _straight_chains(p, ref.active, ref.force, 3)
+    assert chains
+    for chain in chains[:3]:
+        wrong = ref.active.copy()
+        wrong[chain] = False
+        f1, U1, _ = fz.exact_on_active_set(p, wrong, ref.U)
+        assert not certify(p, f1, U1, wrong).ok
+        a2, f2, U2, msg = next(fz.repair_rounds(p, wrong, f1, U1))
+        assert certify(p, f2, U2, a2).ok, msg
+        np.testing.assert_array_equal(a2, ref.active)
+        np.testing.assert_allclose(f2, ref.force, rtol=1e-8, atol=1e-10 * p.force_scale)
+    # the mechanism: G_C v = 0 to rounding, and the load does work along it
+    v = fz._residual_mechanism(p, wrong, p.F - p.G.T @ f1)
+    Gc = p.G[np.nonzero(wrong)[0]]
+    assert np.abs(Gc @ v).max() <= 1e-8 * np.abs(Gc).max() * np.abs(v).max()
+    assert p.F @ v > 0
+
+
 def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not_move(monkeypatch):
-    """Drop a whole straight chain (5 contacts of equal force) from C* of a pressure block: the contacts that
-    close first along the residual mechanism are others, the least-squares residual stays put, and the rounds
-    stop after REPAIR_STALLS of them instead of spending their whole budget (each round: one factorisation) when
-    the set is large (REPAIR_STALL_MIN_CONTACTS, lowered here to apply to this block)."""
+    """Drop a weak structure of 5 contacts of equal force between loaded boundary discs from C* of a pressure
+    block: its contacts close first along the residual mechanism, but one by one (1, 2, 4 a round, one of them
+    at rate ~0), and until all are back the least-squares residual stays put; the rounds stop after
+    REPAIR_STALLS of them instead of spending their whole budget (each round: one factorisation) when the set
+    is large (REPAIR_STALL_MIN_CONTACTS, lowered here to apply to this block)."""
     from forcechain.solvers import finalize as fz
     monkeypatch.setattr(fz, "REPAIR_STALL_MIN_CONTACTS", 0)
     ref = solve_ok(fc.rectangle(16, 18, seed=3), "pressure")

@@ -650,6 +650,11 @@ NEAR_CARRIED = 1e-7
 #: wrong set), or, without MKL, when the set is small enough for SuperLU on the bordered matrix
 #: (~10 s at 10⁴ active contacts, 140–500 s at 10⁵).
 BORDERED_MAX_CONTACTS = 30000
+#: With MKL, a set whose bordered LDLᵀ lost a pivot goes to SuperLU in the LDLᵀ's METIS order
+#: (BORDERED_METIS) up to this many contacts. Measured (periodic cells, isotropic load): 4.9 s at 10⁵
+#: discs (k = 117 590); 188 s and 5.1 GB peak at 10⁶ (k = 1 179 745, forces within 1.3e-7 of the
+#: LDLᵀ's), too slow for the repair rounds that may call it again.
+BORDERED_METIS_MAX_CONTACTS = 200_000
 
 
 def _upper_with_diagonal(K: sp.spmatrix) -> sp.csr_matrix:
@@ -1148,14 +1153,13 @@ class ExactSolver:
             out = _exact_gram(problem, idx, U0, name)
         if out is not None:
             return out
-        if name == "pardiso" and idx.size > BORDERED_MAX_CONTACTS:
-            # SuperLU's LU of the bordered matrix took minutes here with MMD (140–385 s at 10⁵ discs) and repair
-            # rounds or an interior point's later sets would call it again and again: give up on this set. With the
-            # METIS order (BORDERED_METIS) it took 4.9 s at 10⁵ (k = 117 590, forces to 4e-10 of the certified ones);
-            # the limit stays until the route is measured at 10⁶
+        if name == "pardiso" and idx.size > BORDERED_METIS_MAX_CONTACTS:
+            # SuperLU's LU of the bordered matrix in the METIS order took 4.9 s at 10⁵ discs (k = 117 590, forces
+            # to 4e-10 of the certified ones) but 188 s at 10⁶, and repair rounds or an interior point's later sets
+            # would call it again and again: give up on this set
             return None, U0, (f"no exact solve on this set: the bordered LDLᵀ lost a pivot and the contact-space "
                               f"route did not converge ({idx.size} contacts; SuperLU is not tried above "
-                              f"{BORDERED_MAX_CONTACTS})")
+                              f"{BORDERED_METIS_MAX_CONTACTS})")
         return _exact_superlu(problem, idx, problem.G[idx], U0, self.permc_spec, backend=name)
 
 
@@ -1191,6 +1195,115 @@ REPAIR_STALLS = 2
 #: the stall rule had sent it to HiGHS (25 s); a periodic 112×112 cell under σ11/σ22 = 3 (k = 14 513) spent
 #: 9 s in eight vain rounds without the rule before its widened set certified in 0.6 s.
 REPAIR_STALL_MIN_CONTACTS = 10_000
+#: The add rounds bring in 1, 2, 4, … groups (a contact or a straight chain, see _closing_groups), starting
+#: from this fraction of the set's contacts (at least 1): what a large set misses is spread over many weak
+#: candidates. Measured on the 10⁶-disc interior point's set (k = 1 179 745, least-squares residual 2.4e-8):
+#: its first 1, 2 groups moved the residual by < 0.1 % (the stall rule ended the rounds), 20 groups brought it
+#: to 1.5e-8 and 60 to 7e-9.
+REPAIR_FIRST_TAKE = 5e-5
+
+
+def _residual_mechanism(problem, active, res) -> np.ndarray:
+    """The mechanism of C that the least-squares residual ``res = F − G_Cᵀ f`` stands for: ``v`` with
+    ``G_C v = 0`` and ``F·v > 0``.
+
+    The exact routes weight the dense strain equations (``_strain_weights``): their least-squares forces
+    make ``G_C W² res = 0``, not ``G_C res = 0``. The disc part of ``res`` is the mechanism's; its strain part
+    is scaled by w² (~1/k), and taken unscaled it dominates ``G res`` with an affine rate, the same for every
+    contact of a direction, whatever the set misses. So the strain part is fitted anew, as the least-squares
+    solution of ``G_Cε v_ε = −G_Cd res_d`` (three unknowns), which is right whatever weights the route used.
+    Measured on a periodic 112×112 set without a chain of 4 contacts: ``|G_C res| / |res|`` 0.99,
+    ``|G_C v| / |v|`` 1.5e-10."""
+    ns = problem.n_strain
+    if not ns:
+        return res
+    md = problem.n_dof - ns
+    Gc = problem.G[np.nonzero(active)[0]]
+    Ge = Gc[:, md:].toarray()
+    b = -(Gc[:, :md] @ res[:md])
+    x = np.linalg.lstsq(Ge, b, rcond=None)[0]
+    v = res.copy()
+    v[md:] = x
+    if float(problem.F @ v) < 0.0:
+        v = -v
+    return v
+
+
+#: A straight chain of free discs is followed at most this far along its lattice line (see _closing_groups).
+CHAIN_MAX_LENGTH = 1024
+
+
+def _closing_groups(problem, active, force, gap, rate, res):
+    """What can enter C along the residual mechanism, in the order it closes: ``(t, ptr, members)``.
+
+    The ratio test of the primal simplex along the mechanism v (``rate = G v``) must not treat the discs
+    that carry no force and no load as fixed (rattlers: v = 0 on them, as the residual is): they are free
+    to move out of the way, so a contact between two of them, or from a held disc to one of them, never has
+    to close. A free disc takes up force only where two held discs squeeze it along a lattice line: a
+    straight chain a → r_1 → … → b of contacts of one direction closes as a whole, when its ``Σ gap``
+    (which does not depend on where the free discs sit) is used up at the rate ``Σ rate``.
+
+    Groups: each open contact between two held discs (held: a contact of C carrying force, a residual on
+    the disc, or no degrees of freedom of its own: pinned and wall discs) with ``rate > 0``, and each
+    such chain with ``Σ rate > 0``. Group g, by closing time ``t[g]`` ascending, has the contacts
+    ``members[ptr[g]:ptr[g + 1]]``.
+
+    Measured on sets without one straight chain of C* (2 to 5 contacts, 1e-4 to 1e-1 f_s; periodic
+    112×112 under σ = (1, 1, 0) and (1.5, 0.5, 0), walls 60×60 under (1.6, 0.4, 0.2), pressure 80×80): the
+    first round brought C* back in 40 of 42 cases and the second in the other 2; the former ratio test, on
+    single contacts along r itself, failed in 22 of them and took 2–4 rounds in the others. On the 10⁶-disc
+    interior point's set 14 of its former first 20 picks had a free disc at an end.
+    """
+    from ..solution import ACTIVE_RTOL
+    n = problem.sample.n_discs
+    ci, cj = problem.contact_i, problem.contact_j
+    cd = problem.contact_dir.astype(np.int64)
+    dd = np.asarray(problem.disc_dof)
+    carrying = active & (force > ACTIVE_RTOL * problem.force_scale)
+    held = np.zeros(n, dtype=bool)
+    held[ci[carrying]] = True
+    held[cj[carrying]] = True
+    has = dd >= 0
+    disc_res = np.zeros(dd.shape)
+    disc_res[has] = res[dd[has]]
+    held |= ~has.all(axis=1) | (disc_res != 0.0).any(axis=1)
+    is_open = ~active
+    single = np.nonzero(is_open & held[ci] & held[cj] & (rate > 0))[0]
+    # chains: from a held tail over a free head, walked along the line (all walkers at once) to a held disc
+    by = np.full((n, 4), -1, dtype=np.int64)
+    by[ci, cd] = np.arange(problem.n_contacts)
+    start = np.nonzero(is_open & held[ci] & ~held[cj])[0]
+    g_sum, r_sum = gap[start].copy(), rate[start].copy()
+    walker, cur = np.arange(start.size), start
+    mem_w, mem_c, done = [walker], [cur], np.zeros(start.size, dtype=bool)
+    for _ in range(CHAIN_MAX_LENGTH):
+        nxt = by[cj[cur], cd[cur]]
+        go = nxt >= 0
+        walker, nxt = walker[go], nxt[go]
+        if walker.size == 0:
+            break
+        g_sum[walker] += gap[nxt]
+        r_sum[walker] += rate[nxt]
+        mem_w.append(walker)
+        mem_c.append(nxt)
+        end = held[cj[nxt]]
+        done[walker[end]] = True
+        walker, cur = walker[~end], nxt[~end]
+    chain = done & (r_sum > 0)
+    # one group per single contact, then one per chain; each member labelled by its group
+    chain_group = np.cumsum(chain) - 1 + single.size
+    mw, mc = np.concatenate(mem_w), np.concatenate(mem_c)
+    keep = chain[mw]
+    group = np.concatenate([np.arange(single.size), chain_group[mw[keep]]])
+    contact = np.concatenate([single, mc[keep]])
+    t = np.concatenate([np.maximum(gap[single], 1e-13 * problem.gap_scale) / rate[single],  # ties of closed
+                        np.maximum(g_sum[chain], 1e-13 * problem.gap_scale) / r_sum[chain]])  # ones: fastest first
+    order = np.argsort(t, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    by_rank = np.argsort(rank[group], kind="stable")  # a chain's contacts stay in their order along the line
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(rank[group], minlength=order.size))])
+    return t[order], ptr, contact[by_rank]
 
 
 def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: int = 8, backend: str = "auto",
@@ -1206,9 +1319,12 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
 
     * if equilibrium fails (the load is not carried by C, ``CARRIED_RTOL``), or
       holds within the tolerance but above rounding (``EXACT_RTOL``) with
-      nothing else to mend, the contacts that close first along the mechanism
-      left by C (the least-squares residual r, moved along as in the ratio
-      test of the primal simplex) enter C: 1, 2, 4, … of them per round;
+      nothing else to mend, what closes first along the mechanism left by C
+      (that of the least-squares residual r, ``_residual_mechanism``, moved
+      along as in the ratio test of the primal simplex) enters C: single
+      contacts between held discs and straight chains of free discs, each as
+      one group (``_closing_groups``), 1, 2, 4, … groups a round (from
+      ``REPAIR_FIRST_TAKE`` of the set's size on a large set);
     * if C carries the load exactly and some of its contacts carry no force
       (none a negative one), those leave C, no force changing;
     * otherwise contacts of C with a force ≤ 0 leave C and contacts outside C
@@ -1242,7 +1358,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
     eq_scale = _equilibrium_scale(problem)
     active = np.asarray(active, dtype=bool).copy()
     seen = {active.tobytes()}
-    take = 1
+    take = max(1, int(round(REPAIR_FIRST_TAKE * active.sum())))
     closing = None  # open contacts closed as constraints on U only (see below)
     prev_worst, stalls = np.inf, 0
     closed = 0  # rounds that closed overlaps on U alone, budgeted apart from those that change C
@@ -1292,16 +1408,15 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
             if stalls >= REPAIR_STALLS and active.sum() > REPAIR_STALL_MIN_CONTACTS:
                 return  # the added contacts do not take up the load: this set is not almost right
             prev_worst = worst
-            # the load is not carried. The least-squares residual r = F − G_Cᵀ f is a mechanism of C
-            # (G_C r = 0 by the normal equations) along which the load does work F·r = |r|² > 0: the
-            # primal simplex ratio test along it names the contact that closes first and so must
-            # take up force, the first of t_l = gap_l / (G r)_l over (G r)_l > 0
-            rate = G @ res
-            pool = np.nonzero(~active & (rate > 0))[0]
-            if pool.size == 0:
+            # the load is not carried. The least-squares residual r = F − G_Cᵀ f stands for a mechanism v of
+            # C (G_C v = 0) along which the load does work F·v > 0: the primal simplex ratio test along it
+            # names what closes first and so must take up force, the first of t = gap / (G v) over G v > 0,
+            # for single contacts between held discs and for straight chains of free discs as a whole
+            rate = G @ _residual_mechanism(problem, active, res)
+            t_close, ptr, members = _closing_groups(problem, active, force, gap, rate, res)
+            if t_close.size == 0:
                 return
-            t_close = np.maximum(gap[pool], 1e-13 * hs) / rate[pool]  # ties of closed contacts: fastest first
-            pick = pool[np.argsort(t_close, kind="stable")[:take]]
+            pick = members[:ptr[min(take, t_close.size)]]
             take *= 2
             new = active.copy()
             new[pick] = True
