@@ -229,14 +229,15 @@ def test_right_set_with_overlapping_U_is_mended_without_changing_the_set(bc, mak
 def _straight_chains(problem, active, force, min_len):
     """Chains of C (a held disc, then discs with exactly two contacts of C on one lattice line and no load,
     then a held disc) of at least min_len contacts, weakest first: a list of contact index arrays."""
+    from forcechain.certificate import active_structure
     n = problem.sample.n_discs
     ci, cj, cd = problem.contact_i, problem.contact_j, problem.contact_dir.astype(int)
-    deg = np.bincount(ci[active], minlength=n) + np.bincount(cj[active], minlength=n)
+    st = active_structure(problem, active)  # the certificate's chain discs: two contacts of C, one line
     dd = problem.disc_dof
     own = (dd >= 0).all(axis=1)
     loaded = np.zeros(n, dtype=bool)
     loaded[own] = (np.abs(problem.F[dd[own]]) > 0).any(axis=1)
-    free = (deg == 2) & ~loaded & own
+    free = st["line"] & (st["total"] == 2) & ~loaded & own
     by = np.full((n, 4), -1)
     by[ci, cd] = np.arange(problem.n_contacts)
     out = []
