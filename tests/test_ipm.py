@@ -257,6 +257,44 @@ def test_a_nearby_set_solved_through_the_kept_factor_equals_a_fresh_solve(highs_
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 @pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_an_update_is_limited_by_its_new_columns_and_by_its_whole_border(highs_solutions, cid, monkeypatch):
+    """Border columns solved in an earlier call are kept: a set whose border exceeds UPDATE_MAX_COLUMNS but
+    whose new columns do not is still an update, with HiGHS's forces; a border beyond UPDATE_MAX_BORDER, or
+    more new columns than UPDATE_MAX_COLUMNS, is factorised afresh."""
+    monkeypatch.setattr(finalize, "UPDATE_MIN_CONTACTS", 0)  # these sets are small: updates made to apply
+    monkeypatch.setattr(finalize, "UPDATE_MAX_COLUMNS", 3)
+    monkeypatch.setattr(finalize, "UPDATE_MAX_BORDER", 5)
+    ref = highs_solutions[cid, 0]
+    p = ref.problem
+    fs = p.force_scale
+    x = np.random.default_rng(5).choice(np.nonzero(ref.active)[0], 6, replace=False)
+    gap = p.h0 - p.G @ ref.U
+    y = np.nonzero(~ref.active)[0][np.argmin(gap[~ref.active])]  # the open contact nearest to closing
+    base = ref.active.copy()
+    base[x[:4]] = False
+    base[y] = True
+    near = base.copy()
+    near[x[:2]] = True  # 2 new columns
+    far = ref.active.copy()
+    far[x[4:]] = False  # 7 columns from base
+    with finalize.ExactSolver(p) as exact:
+        assert exact(base, ref.U)[0] is not None and exact.updates == 0
+        assert exact(near, ref.U)[0] is not None and exact.updates == 1
+        f, U, msg = exact(ref.active, ref.U)  # 5 columns in all (x[:4] in, y out), 3 of them new: an update
+        assert exact.updates == 2 and "4 contact(s) added and 1 removed" in msg
+        np.testing.assert_allclose(f, ref.force, rtol=0, atol=1e-9 * fs)
+        assert fc.certify(p, f, U, ref.active, self_stress_free=True).ok
+        f, U, msg = exact(far, ref.U)  # beyond the border: factorised afresh
+        assert exact.updates == 2 and "nearby" not in msg
+    with finalize.ExactSolver(p) as exact:
+        exact(base, ref.U)
+        f, U, msg = exact(ref.active, ref.U)  # the same 5 columns, all new to this solver: afresh
+        assert exact.updates == 0 and "nearby" not in msg
+        np.testing.assert_allclose(f, ref.force, rtol=0, atol=1e-9 * fs)
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
 def test_independent_extension_keeps_the_contacts_that_close_no_self_stress(highs_solutions, cid, monkeypatch):
     """C* less four contacts x, offered x and then open contacts y between discs held by three or more contacts
     of C* (each closes a self-stress with C*): exactly x joins, and the widened set is C*, solved by the update."""

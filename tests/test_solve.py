@@ -341,3 +341,49 @@ def test_repair_rounds_mend_a_set_that_is_within_the_tolerance_but_not_exact(mon
     hits = [(a, f) for a, f, _, _ in fz.repair_rounds(p, wrong, f1, U1) if np.array_equal(a, ref.active)]
     assert hits, "the rounds never reached C*"
     np.testing.assert_allclose(hits[0][1], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+
+
+@pytest.mark.parametrize(("bc", "sample", "stress"), [
+    ("periodic", fc.periodic_cell(24, 24, alpha=0.01, seed=3), (1.0, 1.0, 0.0)),
+    ("walls", fc.hexagon(9, seed=2), (1.2, 0.8, 0.1)),
+    ("pressure", fc.hexagon(9, seed=2), (1.0, 0.7, 0.1)),
+], ids=["periodic", "walls-hexagon", "pressure-hexagon"])
+def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_is_not_carried_to_rounding(
+        monkeypatch, bc, sample, stress):
+    """The state the 10⁶-disc interior point's set reached: C carries the load within the tolerance but not to
+    rounding, some of its contacts carry no force, and U overlaps open contacts. Here C* plus six contacts
+    from a held disc to a rattler (one per rattler: no force, no self-stress), solved from U off by 1e-3 h_s,
+    with EXACT_RTOL at 0 so that rounding counts as "not exact" (at 10⁶ the residual stayed at 5e-9). The
+    forceless contacts must leave C with the forces kept, and the overlaps be closed on U alone; swapping them
+    for the overlapping contacts instead cycled (30–180 contacts without force in every round, never
+    certified). The pressure hexagon also needs a close round that, when those closed before close a
+    self-stress with C, closes the present overlaps alone."""
+    from forcechain.certificate import certify
+    from forcechain.solution import ACTIVE_RTOL
+    from forcechain.solvers import finalize as fz
+    monkeypatch.setattr(fz, "EXACT_RTOL", 0.0)
+    ref = solve_ok(sample, bc, stress)
+    p = ref.problem
+    n = p.sample.n_discs
+    ci, cj = p.contact_i, p.contact_j
+    deg = np.bincount(ci[ref.active], minlength=n) + np.bincount(cj[ref.active], minlength=n)
+    rattler = (deg == 0) & (np.asarray(p.disc_dof) >= 0).all(axis=1)
+    cand = np.nonzero(~ref.active & (rattler[ci] ^ rattler[cj]))[0]
+    _, first = np.unique(np.where(rattler[ci[cand]], ci[cand], cj[cand]), return_index=True)
+    extra = cand[first][:6]
+    assert extra.size == 6
+    wrong = ref.active.copy()
+    wrong[extra] = True
+    U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(11).standard_normal(p.n_dof)
+    f1, U1, _ = fz.exact_on_active_set(p, wrong, U0)
+    assert np.all(np.abs(f1[extra]) <= ACTIVE_RTOL * p.force_scale)
+    kept = np.where(wrong & ~ref.active, 0.0, f1)
+    for r, (a2, f2, U2, msg2) in enumerate(fz.repair_rounds(p, wrong, f1, U1)):
+        np.testing.assert_array_equal(a2, ref.active)  # every round: C*, no contact swapped in
+        np.testing.assert_array_equal(f2, kept)  # and the forces as they were
+        if certify(p, f2, U2, a2).ok:
+            break
+    else:
+        pytest.fail("repair_rounds did not certify C* with its forces")
+    assert "overlapping contact" in msg2
+    np.testing.assert_allclose(f2, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)

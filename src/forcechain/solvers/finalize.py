@@ -820,10 +820,15 @@ def _bordered_answer(problem, idx, Gc, w, U0, solve, K):
 
 #: A set C' near a set C0 whose bordered LDLᵀ is at hand is solved through that factor and the Schur
 #: complement of the border columns (one per contact of C' not in C0 and per contact of C0 not in C'),
-#: while there are at most this many of them; beyond, C' is factorised afresh and becomes the base.
-#: Measured (one update against one fresh solve of the same set, periodic cells): 10⁵ discs (k = 117 590)
+#: while at most this many of them are new (the columns of earlier calls are kept, with their part of S,
+#: and cost nothing again); beyond, C' is factorised afresh and becomes the base. Measured (one update
+#: against one fresh solve of the same set, periodic cells, all columns new): 10⁵ discs (k = 117 590)
 #: 0.41–0.59 for 1–16 columns, 0.72 for 64, 2.24 for 256; 10⁶ discs 7–28 s for 1–127 columns against 62 s.
 UPDATE_MAX_COLUMNS = 128
+#: ... and at most this many in all. The mending rounds of the 10⁶-disc set (a swap of ~60 contacts, then
+#: overlaps closed cumulatively on U, 164 at the end) crossed 128 in all in a close round that closed 5
+#: overlaps more than the round before: a fresh factorisation of 72 s there, against 10 s for the update.
+UPDATE_MAX_BORDER = 512
 #: ... and only for sets of more contacts than this: below, a fresh bordered LDLᵀ is as cheap as the update's
 #: solves. Measured at 12 544 discs (k = 14 861): 1.06, 0.78, 0.79, 1.51 of a fresh solve (0.22 s) for 1, 4,
 #: 16, 64 columns. The kept factor still serves :meth:`ExactSolver.independent_extension` at every size.
@@ -903,13 +908,20 @@ class _BorderedBase:
         in_new[idx_new] = True
         add = idx_new[self.pos[idx_new] < 0]
         rem = self.idx[~in_new[self.idx]]
-        if add.size + rem.size > UPDATE_MAX_COLUMNS:
-            return None
         keys = np.concatenate([add, -1 - rem])
+        if keys.size > UPDATE_MAX_BORDER or np.count_nonzero(~np.isin(keys, self.keys)) > UPDATE_MAX_COLUMNS:
+            return None
         S = self._schur(keys)
         na = add.size
         if keys.size:
-            ev = np.linalg.eigvalsh(0.5 * (S + S.T))
+            # the inertia of S on its Jacobi scaling (a congruence: the same inertia). An added contact's column
+            # (U units) and a removed contact's (force units) differ in scale by up to 1e14: at 10⁶ discs S's
+            # diagonal ran from 2.5e-7 to 4.5e7, and on S itself an eigenvalue of 1.4e-15 of the largest read as
+            # singular where the scaled S had (77, 3) with its smallest |eigenvalue| 1.5e-8
+            dg = np.abs(np.diag(S))
+            if not np.all(dg > 0.0):
+                return None
+            ev = np.linalg.eigvalsh(0.5 * (S + S.T) / np.sqrt(np.outer(dg, dg)))
             scale = max(float(np.abs(ev).max()), 1e-300)
             if (np.count_nonzero(ev > 1e-14 * scale) != na
                     or np.count_nonzero(ev < -1e-14 * scale) != rem.size):
@@ -1088,8 +1100,9 @@ class ExactSolver:
 
     With ``reuse`` (and PARDISO), the bordered LDLᵀ of the first set solved by it
     is kept, and a later set of more than ``UPDATE_MIN_CONTACTS`` contacts that differs from it by
-    at most ``UPDATE_MAX_COLUMNS`` contacts is solved through that factor and the Schur complement of its
-    changes (:class:`_BorderedBase`): what :func:`repair_rounds` needs, one
+    at most ``UPDATE_MAX_BORDER`` contacts (at most ``UPDATE_MAX_COLUMNS`` of them not seen in earlier
+    calls) is solved through that factor and the Schur complement of its changes
+    (:class:`_BorderedBase`): what :func:`repair_rounds` needs, one
     factorisation for all its rounds instead of one per round. A set that is too
     far, or whose update fails its checks, is solved afresh and, if it is that
     large, becomes the base; smaller sets leave the first factor in place, which
@@ -1325,16 +1338,18 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
       contacts between held discs and straight chains of free discs, each as
       one group (``_closing_groups``), 1, 2, 4, … groups a round (from
       ``REPAIR_FIRST_TAKE`` of the set's size on a large set);
-    * if C carries the load exactly and some of its contacts carry no force
-      (none a negative one), those leave C, no force changing;
+    * if C carries the load (within ``CARRIED_RTOL``) and some of its contacts
+      carry no force (none below −``CARRIED_RTOL``·f_s), those leave C, no
+      force changing, and any overlaps are closed on U as below;
     * otherwise contacts of C with a force ≤ 0 leave C and contacts outside C
       with a negative gap (an interpenetration) enter it;
     * if all forces are positive and only gaps are negative, the set is right
       and U is not: U is not unique on C, and the overlapping contacts are
       closed as constraints on U alone (cumulatively over the rounds), the
-      forces kept. Measured on a walls hexagon p = 40: the right set, solved
-      from an interior point's U, overlapped 24 open contacts by up to 9e-3
-      h_s; five such rounds certified it.
+      forces kept (when those closed in earlier rounds close a self-stress
+      with C, the present ones alone). Measured on a walls hexagon p = 40: the
+      right set, solved from an interior point's U, overlapped 24 open
+      contacts by up to 9e-3 h_s; five such rounds certified it.
 
     ``force, U`` are the exact solution on ``active`` that failed its
     certificate. ``rounds`` bounds the rounds that change C and
@@ -1375,18 +1390,21 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
         else:
             neg = active & (force <= ACTIVE_RTOL * fs)
             pen = ~active & (gap < -1e-12 * hs)
-            if worst <= EXACT_RTOL and neg.any() and float(force[neg].min()) >= -ACTIVE_RTOL * fs:
-                # C carries the load exactly and its contacts without force carry none at all (no negative
-                # one): they leave C and no force changes. Measured on the same block: a set of the rounds
-                # carried the load to 2.6e-15 with 9 such contacts; swapping them for the overlapping ones
-                # spent the rest of the budget
+            if neg.any() and float(force[neg].min()) >= -CARRIED_RTOL * fs:
+                # C carries the load (within the tolerance) and its contacts without force carry none to within
+                # it either: they leave C and no force changes. Swapping them for the overlapping contacts cycles:
+                # the overlaps are U's motions along C's mechanisms (rattlers, floppy groups), and a contact
+                # closed there carries no force in its turn. At 10⁶ discs (residual 5e-9, 40–65 forces within
+                # ±2e-9 f_s and 40–59 overlaps each round) seven swap rounds never certified; dropping them and
+                # closing the overlaps on U (below) certified in seven close rounds. On a pressure block a set
+                # carrying the load to 2.6e-15 with 9 such contacts had spent its whole budget on swaps too
                 active = active & ~neg
                 force = np.where(neg, 0.0, force)
                 neg = np.zeros_like(neg)
                 if not pen.any():
                     yield active, force, U, forceless_out
                     continue
-            if (force[neg] < -ACTIVE_RTOL * fs).any() or (neg.any() and pen.any()):
+            if neg.any():  # a force below −CARRIED_RTOL·f_s: the set is wrong
                 mend = "swap"
             elif pen.any():
                 if closed >= close_rounds:
@@ -1396,10 +1414,7 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
             elif worst > EXACT_RTOL:
                 # within the tolerance but not rounding: a set missing weak contacts, whose residual the
                 # certificate's stress test (eq. 3, a sum over the boundary) can see summed beyond it. The set
-                # without its contacts that carry no force is offered as it stands (it may certify), and the
-                # ratio test goes on with them, as they may be part of what is missing
-                if neg.any():
-                    yield active & ~neg, np.where(neg, 0.0, force), U, forceless_out
+                # as it stands has been offered (it may certify); the ratio test goes on from it
                 mend = "add"
             else:
                 return  # nothing to mend: the failure is elsewhere
@@ -1427,6 +1442,11 @@ def repair_rounds(problem, active, force, U, *, rounds: int = 8, close_rounds: i
             # too, as constraints on U alone (cumulatively, so that a mended overlap stays mended), keep f
             closing = pen if closing is None else closing | pen
             f_closing, U1, msg = exact(active | closing, U)
+            if f_closing is None and (closing & ~pen).any():
+                # those closed in earlier rounds now close a self-stress with C and the present overlaps: close
+                # the present ones alone (a pressure hexagon of 9 rings needed it in its third round)
+                closing = pen
+                f_closing, U1, msg = exact(active | closing, U)
             if f_closing is None:
                 return  # the overlapping contacts cannot all be closed with C (a self-stress): give up
             U = U1
