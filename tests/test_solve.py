@@ -355,7 +355,7 @@ def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_
     from a held disc to a rattler (one per rattler: no force, no self-stress), solved from U off by 1e-3 h_s,
     with EXACT_RTOL at 0 so that rounding counts as "not exact" (at 10⁶ the residual stayed at 5e-9). The
     forceless contacts must leave C with the forces kept, and the overlaps be closed on U alone; swapping them
-    for the overlapping contacts instead cycled (30–180 contacts without force in every round, never
+    for the overlapping contacts instead cycled (8–180 contacts without force in every round, never
     certified). The pressure hexagon also needs a close round that, when those closed before close a
     self-stress with C, closes the present overlaps alone."""
     from forcechain.certificate import certify
