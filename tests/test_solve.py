@@ -378,7 +378,7 @@ def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_
     f1, U1, _ = fz.exact_on_active_set(p, wrong, U0)
     assert np.all(np.abs(f1[extra]) <= ACTIVE_RTOL * p.force_scale)
     kept = np.where(wrong & ~ref.active, 0.0, f1)
-    for r, (a2, f2, U2, msg2) in enumerate(fz.repair_rounds(p, wrong, f1, U1)):
+    for a2, f2, U2, msg2 in fz.repair_rounds(p, wrong, f1, U1):
         np.testing.assert_array_equal(a2, ref.active)  # every round: C*, no contact swapped in
         np.testing.assert_array_equal(f2, kept)  # and the forces as they were
         if certify(p, f2, U2, a2).ok:
