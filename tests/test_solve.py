@@ -358,16 +358,15 @@ def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_
     for the overlapping contacts instead cycled (8–180 contacts without force in every round, never
     certified). The pressure hexagon also needs a close round that, when those closed before close a
     self-stress with C, closes the present overlaps alone."""
-    from forcechain.certificate import certify
+    from forcechain.certificate import active_structure, certify
     from forcechain.solution import ACTIVE_RTOL
     from forcechain.solvers import finalize as fz
     monkeypatch.setattr(fz, "EXACT_RTOL", 0.0)
     ref = solve_ok(sample, bc, stress)
     p = ref.problem
-    n = p.sample.n_discs
     ci, cj = p.contact_i, p.contact_j
-    deg = np.bincount(ci[ref.active], minlength=n) + np.bincount(cj[ref.active], minlength=n)
-    rattler = (deg == 0) & (np.asarray(p.disc_dof) >= 0).all(axis=1)
+    st = active_structure(p, ref.active)
+    rattler = st["movable"] & (st["total"] == 0)  # the certificate's own definition
     cand = np.nonzero(~ref.active & (rattler[ci] ^ rattler[cj]))[0]
     _, first = np.unique(np.where(rattler[ci[cand]], ci[cand], cj[cand]), return_index=True)
     extra = cand[first][:6]
