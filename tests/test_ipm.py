@@ -205,6 +205,76 @@ def test_exact_solve_rejects_a_set_with_a_self_stress_below_the_count(highs_solu
     assert f_m is None and "self-stress" in msg_m
 
 
+def test_complete_lines_of_a_periodic_cell_are_its_closed_lattice_rows():
+    """With every contact of a periodic cell but one of direction 1 and one of direction 2 in C, the complete
+    lines of direction 1 are the other rows (nx contacts at one height each), and those of directions 2 and 3
+    are disjoint cycles (each of their discs touched twice) that cover every contact of the direction but
+    the broken line's, whose discs lie on none of them."""
+    p = fc.assemble(fc.periodic_cell(30, 30, seed=1), "periodic")
+    y = p.sample.x[:, 1]
+    d1 = np.nonzero(p.contact_dir == 1)[0]
+    d2 = np.nonzero(p.contact_dir == 2)[0]
+    cut = np.array([d1[100], d2[37]])
+    idx = np.setdiff1d(np.arange(p.n_contacts), cut)
+    lines = finalize.complete_lines(p, idx)
+    rows = [np.unique(np.round(y[p.contact_i[idx[line]]], 9)) for line in lines[0]]
+    assert len(lines[0]) == 29 and all(r.size == 1 and idx[line].size == 30 for r, line in zip(rows, lines[0]))
+    assert np.round(y[p.contact_i[cut[0]]], 9) not in np.concatenate(rows)
+    for d in (2, 3):
+        members = [idx[line] for line in lines[d - 1]]
+        assert all(np.all(p.contact_dir[c] == d) for c in members)
+        every = np.concatenate(members)
+        assert np.unique(every).size == every.size
+        for c in members:
+            discs = np.concatenate([p.contact_i[c], p.contact_j[c]])
+            assert np.all(np.bincount(discs)[np.unique(discs)] == 2)
+        missing = np.setdiff1d(np.nonzero(p.contact_dir == d)[0], every)
+        if d == 2:
+            assert cut[1] in missing and missing.size < 2 * 30 + 1
+            on_lines = np.concatenate([p.contact_i[every], p.contact_j[every]])
+            assert not np.isin([p.contact_i[cut[1]], p.contact_j[cut[1]]], on_lines).any()
+        else:
+            assert missing.size == 0
+
+
+def test_complete_lines_of_a_walled_hexagon_run_from_wall_to_wall():
+    """All contacts in C: every contact lies on one complete line, a chain of movable discs (each touched
+    twice) whose two ends are wall discs."""
+    p = fc.assemble(fc.hexagon(9, seed=2), "walls")
+    lines = finalize.complete_lines(p, np.arange(p.n_contacts))
+    every = np.concatenate([line for d in lines for line in d])
+    assert np.array_equal(np.sort(every), np.arange(p.n_contacts))
+    movable = np.any(p.disc_dof >= 0, axis=1)
+    for d in (1, 2, 3):
+        for c in lines[d - 1]:
+            discs = np.concatenate([p.contact_i[c], p.contact_j[c]])
+            count = np.bincount(discs)
+            assert np.all(p.contact_dir[c] == d)
+            assert np.all(count[np.unique(discs[movable[discs]])] == 2)
+            ends = np.unique(discs[~movable[discs]])
+            assert ends.size == 2 and np.all(count[ends] == 1)
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="the bordered LDLᵀ needs MKL PARDISO")
+def test_a_complete_line_under_an_anisotropic_load_takes_one_of_the_three_rows_and_the_ldl_proves_the_rank():
+    """Under σ11/σ22 = 10 the optimum of a periodic cell holds one whole lattice row of direction 1, a
+    self-stress of the disc columns alone. J takes a contact of that row, and the bordered LDLᵀ then
+    factorises cleanly (inertia (m, k)) and gives HiGHS's forces. With J off the row (the choice before)
+    its factorisation lost a pivot and the set went to SuperLU."""
+    p = fc.assemble(fc.periodic_cell(48, 48, alpha=0.01, seed=0), "periodic", tuple(biaxial_stresses()[6]))
+    ref = fc.solve(p, method="highs-ds")
+    assert ref.success, ref.message
+    idx = np.nonzero(ref.active)[0]
+    lines = finalize.complete_lines(p, idx)
+    assert [len(d) for d in lines] == [1, 0, 0] and lines[0][0].size == 48
+    J = finalize._pick_rows(p, idx, 0)
+    assert np.isin(J, lines[0][0]).sum() == 1 and sorted(p.contact_dir[idx[J]]) == [1, 2, 3]
+    f, U, msg = finalize._exact_bordered_ldl(p, idx, ref.U)
+    assert f"inertia ({p.n_dof}, {idx.size})" in msg and "not carried" not in msg
+    np.testing.assert_allclose(f, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+    np.testing.assert_allclose((p.h0 - p.G @ U)[idx], 0.0, atol=1e-12 * p.gap_scale)
+
+
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 def test_a_set_whose_ldl_lost_a_pivot_goes_to_superlu_up_to_the_limit(highs_solutions, monkeypatch):
     """With MKL, a set whose bordered LDLᵀ and contact-space routes both fail is solved by SuperLU in the
@@ -335,6 +405,8 @@ def test_backend_name_is_checked():
     ({"regularization": -1.0}, "regularization = -1.0 must be"),
     ({"decide_ratio": 0.5}, "decide_ratio = 0.5 must be > 1"),
     ({"correctors": -1}, "correctors = -1 must be an integer"),
+    ({"proximal": -1e-8}, "proximal = -1e-08 must be a finite number ≥ 0"),
+    ({"proximal": float("inf")}, "proximal = inf must be a finite number ≥ 0"),
     ({"backend": "mumps"}, "backend 'mumps' is unknown"),
 ])
 def test_bad_options(kw, match):
@@ -442,6 +514,23 @@ def test_paper_scale_cell_agrees_with_highs():
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     _agree(ref, sol)
+
+
+@pytest.mark.validation
+def test_a_whole_closed_row_under_sigma_ratio_10_is_resolved_by_the_proximal_term():
+    """Periodic 112 × 112 (seed 2) under σ11/σ22 = 10: HiGHS's optimum holds a whole row of direction 1. With the
+    proximal term (the default) the interior point's set is HiGHS's, certified, with HiGHS's forces; without it
+    (proximal=0) the row's slide is lost in the normal equations, the primal residual stalls near 1e-6 and
+    the interior point's sets fail their certificate."""
+    p = fc.assemble(fc.periodic_cell(112, 112, alpha=0.01, seed=2), "periodic", tuple(biaxial_stresses()[6]))
+    ref = fc.solve(p, method="highs-ds")
+    assert ref.success, ref.message
+    assert [len(d) for d in finalize.complete_lines(p, np.nonzero(ref.active)[0])] == [1, 0, 0]
+    sol = solve_ipm(p)
+    assert sol.success, sol.message
+    _agree(sol, ref)
+    bare = solve_ipm(p, proximal=0.0)
+    assert not bare.success and max(bare.trajectory["primal"][-5:]) > 1e-7
 
 
 @pytest.mark.validation

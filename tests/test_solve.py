@@ -343,6 +343,42 @@ def test_repair_rounds_mend_a_set_that_is_within_the_tolerance_but_not_exact(mon
     np.testing.assert_allclose(hits[0][1], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
 
 
+@pytest.mark.parametrize("bc,sample", [("periodic", fc.periodic_cell(24, 24, seed=4)),
+                                       ("walls", fc.hexagon(8, seed=4)), ("pressure", fc.hexagon(8, seed=4))],
+                         ids=["periodic", "walls-hex", "pressure-hex"])
+def test_a_certified_set_leaves_out_its_closed_contacts_without_force(bc, sample):
+    """C* plus, for three rattlers, the rattler's contact of smallest gap, given to the shared ending with
+    HiGHS's U moved so as to close those three (each rattler slid by that gap along the contact's normal,
+    which opens none of its other contacts): the exact solve keeps U, the three carry no force (nothing
+    else holds a rattler), and the certified solution has C* as its active set, HiGHS's forces, and says
+    how many contacts it left out. Before, the three stayed in the active set with forces ~1e-19 f_s."""
+    from forcechain.certificate import active_structure
+    from forcechain.solvers.highs import finish
+    ref = solve_ok(sample, bc)
+    p = ref.problem
+    ci, cj = p.contact_i, p.contact_j
+    st = active_structure(p, ref.active)
+    rattler = st["movable"] & (st["total"] == 0)
+    rattler &= np.all(p.disc_dof >= 0, axis=1)
+    gap = p.h0 - p.G @ ref.U
+    U0 = ref.U.copy()
+    extra = []
+    for r in np.nonzero(rattler)[0][:3]:
+        mine = np.nonzero((ci == r) | (cj == r))[0]
+        c = mine[np.argmin(gap[mine])]
+        U0[p.disc_dof[r]] += (1.0 if ci[c] == r else -1.0) * gap[c] * p.normal[c]
+        extra.append(c)
+    assert len(extra) == 3
+    assert np.abs((p.h0 - p.G @ U0)[extra]).max() < 1e-12 * p.gap_scale and (p.h0 - p.G @ U0).min() > -1e-12 * p.gap_scale
+    wrong = ref.active.copy()
+    wrong[extra] = True
+    sol = finish(p, ref.force, U0, "test", 0.0, 0, "test", 1e-8, "test", active=wrong)
+    assert sol.success, sol.message
+    assert "3 closed contact(s) without force left out" in sol.message
+    np.testing.assert_array_equal(sol.active, ref.active)
+    np.testing.assert_allclose(sol.force, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+
+
 @pytest.mark.parametrize(("bc", "sample", "stress"), [
     ("periodic", fc.periodic_cell(24, 24, alpha=0.01, seed=3), (1.0, 1.0, 0.0)),
     ("walls", fc.hexagon(9, seed=2), (1.2, 0.8, 0.1)),

@@ -114,9 +114,16 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
         # the factor of this set serves the mending rounds
         f1, U1, msg = exact(active, U0)
         if f1 is not None:
-            cert = certify(problem, f1, U1, active, tol, self_stress_free=True)
+            # closed contacts without force (≤ ACTIVE_RTOL·f_s: a contact to a rattler, say, that the method's U
+            # closed) are not active: they leave the set, their force 0. No residual changes, and the set stays
+            # free of self-stress. Measured in the default campaign: a periodic 72×84 cell (seed 14) counted one
+            # contact of 4e-19 f_s active, a 40×46 cell one of −1.5e-18 f_s and a walls hexagon two of 2.6e-18 f_s
+            forceless = active & (f1 <= ACTIVE_RTOL * fs)
+            a1, f1c = active & ~forceless, np.where(forceless, 0.0, f1)
+            cert = certify(problem, f1c, U1, a1, tol, self_stress_free=True)
             if cert.ok:
-                return Solution(problem, f1, U1, active, name, "optimal", f"{what}; {msg}; certified",
+                left = f" ({int(forceless.sum())} closed contact(s) without force left out)" if forceless.any() else ""
+                return Solution(problem, f1c, U1, a1, name, "optimal", f"{what}; {msg}{left}; certified",
                                 cert, time.perf_counter() - t0, iterations, version, trajectory)
             for a2, f2, U2, msg2 in repair_rounds(problem, active, f1, U1, exact=exact):
                 if (a2 & (f2 <= ACTIVE_RTOL * fs)).any():

@@ -39,6 +39,19 @@ factorisation still fails, R is raised a hundredfold and it is retried.
 Measured: R = 1e-11·max diag K (an absolute shift) lost weak chains (f ≈ 0.007
 f_s) and gave wrong active sets on 40×40 cells; the relative form did not.
 
+Proximal term. Each iteration solves the step of min h0·f + ρ/2 |f − f_k|² (f_k the
+current iterate, ``proximal`` ρ = 1e-8 scaled): the Newton equations become
+
+    (Gᵀ D G) dU = r_p − Gᵀ((r_c − f r_d)/(s + ρ f)),   D = diag(f/(s + ρ f)),
+    df = (r_c − f r_d)/(s + ρ f) + D G dU,   ds = r_d − G dU + ρ df,
+
+so that no weight exceeds 1/ρ. The term vanishes at f = f_k, and the iteration
+moves f_k with f (a proximal-point method), so the optimum is unchanged; the
+residual it leaves in s is the next iteration's dual residual. Without it the
+weights of closing contacts grow like 1/μ, and a motion held only by weak
+contacts next to much stiffer ones (the slide of a whole closed lattice row)
+is lost to rounding in the factor (``PROXIMAL``).
+
 Iteration. Mehrotra's predictor–corrector, then up to ``correctors`` Gondzio
 centrality correctors (one extra solve each, kept only when they lengthen the
 step; −20 % iterations measured), separate primal and dual step lengths.
@@ -77,6 +90,21 @@ WARM_MU = 1e-1
 #: ... but only when the direction forces F_k change by at most this fraction from one load to the next
 #: (measured: −25 % iterations for 5 % steps, +10 % to +100 % for the paper's seven biaxial loads).
 WARM_MAX_CHANGE = 0.1
+
+#: ρ of the primal proximal term (scaled units): each iteration minimises h0·f + ρ/2 |f − f_k|², f_k its own
+#: iterate, so that the weights become D = f/(s + ρ f) ≤ 1/ρ (module docstring). Without it, a lattice line
+#: all of whose contacts close (a whole row under σ11/σ22 = 10) gets weights ~1/μ on its contacts, while its
+#: rigid slide along itself is held only by the weak contacts at its discs: the factor of Gᵀ D G loses that
+#: motion, and the primal residual, on the row's discs and uniform along it, rose from 1e-9 to 7e-7 (periodic
+#: 112 × 112, seed 2, from μ = 4e-6 on) while μ fell to 1e-22. The set it converged to missed two chains of
+#: 8.3e-5 and 3.5e-5 f_s; it failed, and so did its mending, and method="auto" fell back to HiGHS (138 s).
+#: Measured there (ρ: seconds, iterations, result): 0: 11.2 s, 36, failed; 1e-10: 3.7 s, 25, certified after
+#: 4 rounds; 1e-9: 2.4 s, 25, HiGHS's set at once; 1e-8: 3.0 s, 28, HiGHS's set at once; 1e-7: 4.0 s, 28,
+#: certified after 1 round. At 316 × 316 (seed 2) under the same load 0 failed in 154 s, 1e-8 certified in
+#: 46 s (worst residual 7.7e-14). 1e-8 left the iteration counts of the seven-load sweep, of the walls and
+#: pressure hexagons (60 rings) and of a pressure block 120 × 140 as they were, and took the isotropic
+#: 316 × 316 cell from a near-optimal set (6.0e-9) to an exact one (2.5e-14) in the same time.
+PROXIMAL = 1e-8
 
 #: After the first active set found at μ < 1e-12 that fails its certificate (even once mended), at
 #: most this many more iterations: measured on the free-boundary blocks that fail, the primal residual has stalled by then
@@ -304,7 +332,7 @@ def _uniform_forces(problem) -> np.ndarray:
 
 def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, backend: str = "auto",
               regularization: float = 1e-14, step_factor: float = 0.99, decide_ratio: float = 1e3,
-              correctors: int = 2,
+              correctors: int = 2, proximal: float = PROXIMAL,
               threads: int | None = None, start=None, normal_equations: NormalEquations | None = None,
               progress=None, _snapshot: dict | None = None):
     """Solve P1/P2 of ``problem`` by the structure-aware interior-point method; a certified :class:`Solution`.
@@ -323,6 +351,8 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
         the exact solve is attempted when every contact is decided.
     correctors : at most this many Gondzio centrality correctors per iteration (one solve each,
         kept only when they lengthen the step).
+    proximal : ρ of the primal proximal term ``ρ/2 |f − f_k|²`` (scaled units; f_k the iterate), which
+        bounds every weight ``D = f/(s + ρ f)`` by 1/ρ (see the module docstring); 0 turns it off.
     start : optional starting point from a nearby problem with the same G and h0: a
         :class:`WarmStart` (an interior iterate, as :func:`solve_load_sweep` passes) or a
         (force, U) pair of a solution, pulled into the interior. None: the uniform field.
@@ -345,6 +375,8 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
         raise InputError(f"correctors = {correctors!r} must be an integer ≥ 0, e.g. 2")
     if not (decide_ratio > 1.0):
         raise InputError(f"decide_ratio = {decide_ratio!r} must be > 1, e.g. 1000")
+    if not (proximal >= 0.0 and np.isfinite(proximal)):
+        raise InputError(f"proximal = {proximal!r} must be a finite number ≥ 0, e.g. {PROXIMAL:g}")
     own = normal_equations is None
     ne = NormalEquations(problem, backend, threads) if own else normal_equations
     if ne.N != problem.n_contacts or ne.m != problem.n_dof:
@@ -354,13 +386,14 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
         # against PARDISO's (measured at n = 10⁴: 4.5 s with them, 2.8 s without). MKL's count is left alone
         with _openblas().limit(limits=1):
             return _run(problem, ne, tol, max_iter, regularization, step_factor, decide_ratio, correctors,
-                        start, progress, t0, _snapshot)
+                        start, progress, t0, _snapshot, proximal)
     finally:
         if own:
             ne.free()
 
 
-def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, progress, t0, snapshot=None):
+def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, progress, t0, snapshot=None,
+         prox=0.0):
     fs, hs = problem.force_scale, problem.gap_scale
     h0 = problem.h0 / hs
     F = problem.F / fs
@@ -423,7 +456,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             mu = float(f @ s) / N
             r_p = F - ne.GT(f)
             r_d = h0 - ne.G(U) - s
-            D = f / s
+            s_prox = s + prox * f
+            D = f / s_prox
             factored = False
             for boost in (1.0, 1e2, 1e4):  # a pivot lost to rounding: retry with a larger regularisation
                 try:
@@ -440,10 +474,12 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
 
             def direction(r_c, refine, residuals=True):
                 rp, rd = (r_p, r_d) if residuals else (0.0, 0.0)
-                rhs = rp - ne.GT(r_c / s - D * rd)
+                w = (r_c - f * rd) / s_prox
+                rhs = rp - ne.GT(w)
                 dU = ne.solve(D, rhs, refine, atol)
-                ds = rd - ne.G(dU)
-                df = (r_c - f * ds) / s
+                GdU = ne.G(dU)
+                df = w + D * GdU
+                ds = rd - GdU + prox * df
                 return df, dU, ds
 
             df_a, dU_a, ds_a = direction(-f * s, 0)
