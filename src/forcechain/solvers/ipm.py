@@ -103,7 +103,9 @@ WARM_MAX_CHANGE = 0.1
 #: certified after 1 round. At 316 × 316 (seed 2) under the same load 0 failed in 154 s, 1e-8 certified in
 #: 46 s (worst residual 7.7e-14). 1e-8 left the iteration counts of the seven-load sweep, of the walls and
 #: pressure hexagons (60 rings) and of a pressure block 120 × 140 as they were, and took the isotropic
-#: 316 × 316 cell from a near-optimal set (6.0e-9) to an exact one (2.5e-14) in the same time.
+#: 316 × 316 cell from a near-optimal set (6.0e-9) to an exact one (2.5e-14) in the same time. At 10⁶ discs
+#: (same machine, same day) it cost time: ρ = 0 certified a near-optimal set (4.8e-9) in 1 368 s, 9.6 GB, after
+#: one finish; 1e-8 the exact set (1.5e-13) in 2 012 s, 12.0 GB, after three (the interior points alike)
 PROXIMAL = 1e-8
 
 #: After the first active set found at μ < 1e-12 that fails its certificate (even once mended), at
