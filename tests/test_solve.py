@@ -343,6 +343,13 @@ def test_repair_rounds_mend_a_set_that_is_within_the_tolerance_but_not_exact(mon
     np.testing.assert_allclose(hits[0][1], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
 
 
+def _rattlers(problem, active):
+    """Movable discs with no contact of C: the certificate's own definition (certificate.active_structure)."""
+    from forcechain.certificate import active_structure
+    st = active_structure(problem, active)
+    return st["movable"] & (st["total"] == 0)
+
+
 @pytest.mark.parametrize("bc,sample", [("periodic", fc.periodic_cell(24, 24, seed=4)),
                                        ("walls", fc.hexagon(8, seed=4)), ("pressure", fc.hexagon(8, seed=4))],
                          ids=["periodic", "walls-hex", "pressure-hex"])
@@ -352,13 +359,11 @@ def test_a_certified_set_leaves_out_its_closed_contacts_without_force(bc, sample
     which opens none of its other contacts): the exact solve keeps U, the three carry no force (nothing
     else holds a rattler), and the certified solution has C* as its active set, HiGHS's forces, and says
     how many contacts it left out. Before, the three stayed in the active set with forces ~1e-19 f_s."""
-    from forcechain.certificate import active_structure
     from forcechain.solvers.highs import finish
     ref = solve_ok(sample, bc)
     p = ref.problem
     ci, cj = p.contact_i, p.contact_j
-    st = active_structure(p, ref.active)
-    rattler = st["movable"] & (st["total"] == 0)
+    rattler = _rattlers(p, ref.active)
     rattler &= np.all(p.disc_dof >= 0, axis=1)
     gap = p.h0 - p.G @ ref.U
     U0 = ref.U.copy()
@@ -394,15 +399,14 @@ def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_
     for the overlapping contacts instead cycled (8–180 contacts without force in every round, never
     certified). The pressure hexagon also needs a close round that, when those closed before close a
     self-stress with C, closes the present overlaps alone."""
-    from forcechain.certificate import active_structure, certify
+    from forcechain.certificate import certify
     from forcechain.solution import ACTIVE_RTOL
     from forcechain.solvers import finalize as fz
     monkeypatch.setattr(fz, "EXACT_RTOL", 0.0)
     ref = solve_ok(sample, bc, stress)
     p = ref.problem
     ci, cj = p.contact_i, p.contact_j
-    st = active_structure(p, ref.active)
-    rattler = st["movable"] & (st["total"] == 0)  # the certificate's own definition
+    rattler = _rattlers(p, ref.active)
     cand = np.nonzero(~ref.active & (rattler[ci] ^ rattler[cj]))[0]
     _, first = np.unique(np.where(rattler[ci[cand]], ci[cand], cj[cand]), return_index=True)
     extra = cand[first][:6]

@@ -610,7 +610,7 @@ def _pick_rows(problem, idx, attempt: int, lines=None) -> np.ndarray:
     J = []
     for d in (1, 2, 3):
         if lines[d - 1]:
-            cand = np.sort(lines[d - 1][0])
+            cand = lines[d - 1][0]  # ascending: complete_lines keeps each line's positions in order
             J.append(int(cand[cand.size // 2]) if attempt == 0 else int(rng.choice(cand)))
             continue
         cand = np.nonzero(kd == d)[0]

@@ -395,7 +395,7 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
 
 
 def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, progress, t0, snapshot=None,
-         prox=0.0):
+         prox=PROXIMAL):
     fs, hs = problem.force_scale, problem.gap_scale
     h0 = problem.h0 / hs
     F = problem.F / fs
