@@ -275,6 +275,31 @@ def test_a_complete_line_under_an_anisotropic_load_takes_one_of_the_three_rows_a
     np.testing.assert_allclose((p.h0 - p.G @ U)[idx], 0.0, atol=1e-12 * p.gap_scale)
 
 
+@pytest.mark.skipif(not pardiso_available(), reason="the bordered LDLᵀ needs MKL PARDISO")
+def test_a_set_with_more_self_stresses_than_j_can_explain_is_factorised_once(highs_solutions, monkeypatch):
+    """C* of a periodic cell plus every contact among the 19 discs within two spacings of a disc: a complete
+    triangular patch (42 contacts on 38 dofs less 3 rigid motions), so at least seven self-stresses, more than
+    the three pivots a choice of J can lose. The bordered LDLᵀ declines after one factorisation; it made three,
+    one per choice of J, before."""
+    ref = highs_solutions["periodic-30x30", 1]
+    p = ref.problem
+    x = p.sample.x
+    centre = np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1))
+    near = np.linalg.norm(x - x[centre], axis=1) < 2.1 * p.sample.spacing
+    patch = near[p.contact_i] & near[p.contact_j]
+    assert near.sum() == 19 and patch.sum() == 42
+    calls = []
+    real = finalize.PardisoFactor.factor
+
+    def counted(self, data=None):
+        if self.mtype == -2:
+            calls.append(self.n)
+        return real(self, data)
+    monkeypatch.setattr(finalize.PardisoFactor, "factor", counted)
+    assert finalize._exact_bordered_ldl(p, np.nonzero(ref.active | patch)[0], ref.U) is None
+    assert len(calls) == 1
+
+
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 def test_a_set_whose_ldl_lost_a_pivot_goes_to_superlu_up_to_the_limit(highs_solutions, monkeypatch):
     """With MKL, a set whose bordered LDLᵀ and contact-space routes both fail is solved by SuperLU in the

@@ -1,4 +1,5 @@
 """Solutions: certificate, the identities of THEORY.md §5, two HiGHS algorithms, invariances, a hand-solved case."""
+import re
 import warnings
 
 import numpy as np
@@ -362,18 +363,7 @@ def test_a_certified_set_leaves_out_its_closed_contacts_without_force(bc, sample
     from forcechain.solvers.highs import finish
     ref = solve_ok(sample, bc)
     p = ref.problem
-    ci, cj = p.contact_i, p.contact_j
-    rattler = _rattlers(p, ref.active)
-    rattler &= np.all(p.disc_dof >= 0, axis=1)
-    gap = p.h0 - p.G @ ref.U
-    U0 = ref.U.copy()
-    extra = []
-    for r in np.nonzero(rattler)[0][:3]:
-        mine = np.nonzero((ci == r) | (cj == r))[0]
-        c = mine[np.argmin(gap[mine])]
-        U0[p.disc_dof[r]] += (1.0 if ci[c] == r else -1.0) * gap[c] * p.normal[c]
-        extra.append(c)
-    assert len(extra) == 3
+    U0, extra = _close_rattler_contacts(p, ref.active, ref.U)
     assert np.abs((p.h0 - p.G @ U0)[extra]).max() < 1e-12 * p.gap_scale and (p.h0 - p.G @ U0).min() > -1e-12 * p.gap_scale
     wrong = ref.active.copy()
     wrong[extra] = True
@@ -382,6 +372,50 @@ def test_a_certified_set_leaves_out_its_closed_contacts_without_force(bc, sample
     assert "3 closed contact(s) without force left out" in sol.message
     np.testing.assert_array_equal(sol.active, ref.active)
     np.testing.assert_allclose(sol.force, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+
+
+def _close_rattler_contacts(p, active, U, k=3):
+    """U with k rattlers each slid by its smallest gap along that contact's normal (closing it and opening
+    none of its other contacts); the k contacts so closed."""
+    ci, cj = p.contact_i, p.contact_j
+    rattler = _rattlers(p, active) & np.all(p.disc_dof >= 0, axis=1)
+    gap = p.h0 - p.G @ U
+    U0 = U.copy()
+    extra = []
+    for r in np.nonzero(rattler)[0][:k]:
+        mine = np.nonzero((ci == r) | (cj == r))[0]
+        c = mine[np.argmin(gap[mine])]
+        U0[p.disc_dof[r]] += (1.0 if ci[c] == r else -1.0) * gap[c] * p.normal[c]
+        extra.append(c)
+    assert len(extra) == k
+    return U0, extra
+
+
+@pytest.mark.parametrize("bc,sample", [("periodic", fc.periodic_cell(24, 24, seed=4)),
+                                       ("walls", fc.hexagon(8, seed=4)), ("pressure", fc.hexagon(8, seed=4))],
+                         ids=["periodic", "walls-hex", "pressure-hex"])
+def test_a_mended_set_leaves_out_its_closed_contacts_without_force_in_the_same_round(bc, sample):
+    """C* without its strongest contact, plus three closed contacts to rattlers: the exact solve leaves the load
+    uncarried, a mending round brings the strongest contact back, and its set is certified with the three (and
+    any other closed contact without force) left out in that round (before, a round result holding contacts
+    without force was skipped, and a later round had to drop them). The status hook of the shared ending hears of the exact solve and the mending."""
+    from forcechain.solvers.highs import finish
+    ref = solve_ok(sample, bc)
+    p = ref.problem
+    U0, extra = _close_rattler_contacts(p, ref.active, ref.U)
+    idx = np.nonzero(ref.active)[0]
+    wrong = ref.active.copy()
+    wrong[idx[np.argmax(ref.force[idx])]] = False
+    wrong[extra] = True
+    status = []
+    sol = finish(p, ref.force, U0, "test", 0.0, 0, "test", 1e-8, "test", active=wrong, report=status.append)
+    assert sol.success, sol.message
+    left = re.search(r"mended in \d+ round\(s\) \((\d+) closed contact\(s\) without force left out\)", sol.message)
+    assert left and int(left.group(1)) >= 3, sol.message
+    np.testing.assert_array_equal(sol.active, ref.active)
+    np.testing.assert_allclose(sol.force, ref.force, rtol=1e-8, atol=1e-10 * p.force_scale)
+    assert status[0] == f"exact solve on {int(wrong.sum())} contacts"
+    assert status[1].startswith("mending the set (worst residual ")
 
 
 @pytest.mark.parametrize(("bc", "sample", "stress"), [

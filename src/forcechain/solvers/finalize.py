@@ -820,8 +820,13 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False):
             continue
         if not fac.perturbed_pivots and fac.inertia == (m, k):
             break
+        lost = fac.perturbed_pivots
         fac.free()
         fac = None
+        if lost > ns:
+            # more pivots lost than the three of J: a (near) self-stress that no choice of J removes. Measured at
+            # 10⁶ discs: a mending round's set lost 13, 13 and 14 pivots in the three orders, 45 s each
+            break
     if fac is None:
         return None  # no clean proof of rank k: the contact-space route and SuperLU decide
     ok = False

@@ -98,8 +98,21 @@ def solve_highs(problem, *, algorithm: str = "simplex", tol: float = CERTIFICATE
     return finish(problem, f_lp, U_lp, name, t0, iters, HIGHS_VERSION, tol, "HiGHS optimal")
 
 
+def _without_forceless(problem, active, force):
+    """``(active, force, k)`` with the k closed contacts that carry no force (≤ ACTIVE_RTOL·f_s) left out.
+
+    A closed contact without force (a contact to a rattler, say, that the method's U closed) is not active: it
+    leaves the set, its force 0. No residual changes, and the set stays free of self-stress. Measured in the
+    default campaign: a periodic 72×84 cell (seed 14) counted one contact of 4e-19 f_s active, a 40×46 cell one of
+    −1.5e-18 f_s and a walls hexagon two of 2.6e-18 f_s."""
+    forceless = active & (force <= ACTIVE_RTOL * problem.force_scale)
+    if not forceless.any():
+        return active, force, 0
+    return active & ~forceless, np.where(forceless, 0.0, force), int(forceless.sum())
+
+
 def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory=None, *, active=None,
-           exact: ExactSolver | None = None) -> Solution:
+           exact: ExactSolver | None = None, report=None) -> Solution:
     """Shared ending of every method: active set by force, exact isostatic solve, certificate.
 
     The exact solution is kept when it certifies; otherwise the set is mended by
@@ -107,31 +120,33 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
     if that fails too, the result is marked failed. ``active`` gives the set
     directly instead of ``f0 > ACTIVE_RTOL·f_s``. ``exact``: the caller's
     :class:`ExactSolver` (kept open, with the factor it holds), else one of its own.
+    Closed contacts without force leave every set before it is certified
+    (:func:`_without_forceless`). ``report``: called with a short status string
+    before the exact solve and before each mending round (a progress bar's postfix).
     """
     fs = problem.force_scale
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
+    report = report or (lambda status: None)
     with contextlib.nullcontext(exact) if exact is not None else ExactSolver(problem) as exact:
         # the factor of this set serves the mending rounds
+        report(f"exact solve on {int(active.sum())} contacts")
         f1, U1, msg = exact(active, U0)
         if f1 is not None:
-            # closed contacts without force (≤ ACTIVE_RTOL·f_s: a contact to a rattler, say, that the method's U
-            # closed) are not active: they leave the set, their force 0. No residual changes, and the set stays
-            # free of self-stress. Measured in the default campaign: a periodic 72×84 cell (seed 14) counted one
-            # contact of 4e-19 f_s active, a 40×46 cell one of −1.5e-18 f_s and a walls hexagon two of 2.6e-18 f_s
-            forceless = active & (f1 <= ACTIVE_RTOL * fs)
-            a1, f1c = active & ~forceless, np.where(forceless, 0.0, f1)
+            a1, f1c, k = _without_forceless(problem, active, f1)
             cert = certify(problem, f1c, U1, a1, tol, self_stress_free=True)
             if cert.ok:
-                left = f" ({int(forceless.sum())} closed contact(s) without force left out)" if forceless.any() else ""
+                left = f" ({k} closed contact(s) without force left out)" if k else ""
                 return Solution(problem, f1c, U1, a1, name, "optimal", f"{what}; {msg}{left}; certified",
                                 cert, time.perf_counter() - t0, iterations, version, trajectory)
-            for a2, f2, U2, msg2 in repair_rounds(problem, active, f1, U1, exact=exact):
-                if (a2 & (f2 <= ACTIVE_RTOL * fs)).any():
-                    continue  # certified perhaps, but with closed contacts that carry no force: drop them first
+            report(f"mending the set (worst residual {cert.worst:.1e})")
+            for r, (a2, f2, U2, msg2) in enumerate(repair_rounds(problem, active, f1, U1, exact=exact), 1):
+                a2, f2, k = _without_forceless(problem, a2, f2)
                 cert2 = certify(problem, f2, U2, a2, tol, self_stress_free=True)
                 if cert2.ok:
-                    return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}; certified",
+                    left = f" ({k} closed contact(s) without force left out)" if k else ""
+                    return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}{left}; certified",
                                     cert2, time.perf_counter() - t0, iterations, version, trajectory)
+                report(f"mending round {r + 1} (worst residual {cert2.worst:.1e})")
     cert0 = certify(problem, f0, U0, active, tol)
     if cert0.ok:
         return Solution(problem, f0, U0, active, name, "optimal", f"{what}; certified ({msg} not used)",

@@ -420,6 +420,11 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     s += shift / f.sum()
     traj = {"mu": [], "primal": [], "dual": [], "undecided": [], "step": []}
     bar = _progress_bar(progress, max_iter, f"ipm {problem.sample.label}")
+
+    def report(status):
+        """The finishing steps on the bar: an exact solve or a mending round can take minutes at 10⁶ discs."""
+        if bar is not None:
+            bar.set_postfix_str(f"it {it}: {status}")
     sol = None
     it = 0
     attempts = 0
@@ -442,7 +447,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             tried.add(mask.tobytes())
             sol_a = finish(problem, np.where(mask, f_a, 0.0) * fs, U_a * hs, "ipm", t0, it, _version(ne.backend),
                            tol, f"interior point: the set of iteration {it} failed, {how}",
-                           trajectory=_traj_arrays(traj), active=mask, exact=exact)
+                           trajectory=_traj_arrays(traj), active=mask, exact=exact, report=report)
             if sol_a.success:
                 return sol_a
         return None
@@ -552,7 +557,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 with ExactSolver(problem, backend=ne.backend) as exact:  # cand's factor also serves its widened set
                     sol = finish(problem, f0, U * hs, "ipm", t0, it, _version(ne.backend), tol,
                                  f"interior point{' (warm start)' if start is not None else ''}: "
-                                 f"active set clear after {it} iterations", trajectory=_traj_arrays(traj), exact=exact)
+                                 f"active set clear after {it} iterations", trajectory=_traj_arrays(traj), exact=exact,
+                                 report=report)
                     if sol.success:
                         return sol
                     last_msg = sol.message
