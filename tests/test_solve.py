@@ -398,7 +398,8 @@ def test_a_mended_set_leaves_out_its_closed_contacts_without_force_in_the_same_r
     """C* without its strongest contact, plus three closed contacts to rattlers: the exact solve leaves the load
     uncarried, a mending round brings the strongest contact back, and its set is certified with the three (and
     any other closed contact without force) left out in that round (before, a round result holding contacts
-    without force was skipped, and a later round had to drop them). The status hook of the shared ending hears of the exact solve and the mending."""
+    without force was skipped, and a later round had to drop them). The status hook of the shared ending hears
+    of the exact solve and of the mending."""
     from forcechain.solvers.highs import finish
     ref = solve_ok(sample, bc)
     p = ref.problem
