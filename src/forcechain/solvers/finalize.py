@@ -418,11 +418,11 @@ SUPERLU_ORDERING = {False: "COLAMD", True: "MMD_AT_PLUS_A"}
 BORDERED_METIS = "METIS_BORDERED"
 
 
-def _exact_superlu(problem, idx, Gc, U0, permc_spec=None, backend: str = "auto"):
+def _exact_superlu(problem, idx, Gc, U0, permc_spec=None, backend: str = "auto", lines=None):
     """Bordered LU (SuperLU) of ``[[I, G_Cᵀ], [G_C, 0]]``; (f, U, message), f None when C cannot be closed.
 
     ``permc_spec``: the ordering; None: ``BORDERED_METIS`` when ``backend`` resolves to PARDISO, else
-    ``SUPERLU_ORDERING`` by whether there are strain columns.
+    ``SUPERLU_ORDERING`` by whether there are strain columns. ``lines``: :func:`complete_lines` of ``idx`` if at hand.
 
     A set with a self-stress (rank G_C < k) makes the matrix singular; SuperLU may still return numbers
     (rounding keeps its pivots nonzero), but then the closure ``G_C U = h0_C`` fails: measured on a
@@ -439,7 +439,7 @@ def _exact_superlu(problem, idx, Gc, U0, permc_spec=None, backend: str = "auto")
     try:
         if permc_spec == BORDERED_METIS:
             # the bordered LDLᵀ's disc-first METIS order, kept by SuperLU (no pivoting: see BORDERED_METIS)
-            perm = _bordered_order(_bordered_keys(Gc, problem.n_strain), m, _pick_rows(problem, idx, 0))
+            perm = _bordered_order(_bordered_keys(Gc, problem.n_strain), m, _pick_rows(problem, idx, 0, lines))
             lu = spla.splu(K[perm][:, perm].tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0)
         else:
             lu = spla.splu(K, permc_spec=permc_spec)
@@ -785,7 +785,7 @@ def _bordered_order(key: np.ndarray, m: int, J=()) -> np.ndarray:
     return np.argsort(key, kind="stable")
 
 
-def _exact_bordered_ldl(problem, idx, U0, keep: bool = False):
+def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None):
     """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
 
     ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
@@ -799,7 +799,8 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False):
     ε·cond(G_C), which is what decides a set at 10⁵ discs and more.
 
     ``keep``: return (f, U, message, base), base a :class:`_BorderedBase` holding the factor for
-    nearby sets (the caller frees it), instead of freeing the factor.
+    nearby sets (the caller frees it), instead of freeing the factor. ``lines``: :func:`complete_lines` of
+    ``idx`` if at hand.
     """
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
@@ -810,7 +811,8 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False):
     upper = _upper_with_diagonal(K)
     key = _bordered_keys(Gw, ns)  # the METIS ordering of the discs, once for every choice of J
     fac = None
-    lines = complete_lines(problem, idx) if ns else None
+    if ns and lines is None:
+        lines = complete_lines(problem, idx)
     for attempt in range(3 if ns else 1):  # J must leave G_d's other rows independent: other J if a pivot is lost
         try:
             J = _pick_rows(problem, idx, attempt, lines)
@@ -1066,8 +1068,10 @@ class _BorderedBase:
         self.fac.free()
 
 
-def _exact_gram(problem, idx, U0, backend):
-    """Contact-space solve of a set with k ≤ m contacts; (f, U, message) or None (caller uses SuperLU)."""
+def _exact_gram(problem, idx, U0, backend, lines=None):
+    """Contact-space solve of a set with k ≤ m contacts; (f, U, message) or None (caller uses SuperLU).
+
+    ``lines``: :func:`complete_lines` of ``idx`` if at hand."""
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
     # Column scaling W: the dense strain columns (entries O(a), norm O(√k)) are scaled to unit
@@ -1077,7 +1081,8 @@ def _exact_gram(problem, idx, U0, backend):
     w = _strain_weights(Gc, ns)
     Gw = (Gc @ sp.diags(np.sqrt(w))).tocsr()
     gram = None
-    lines = complete_lines(problem, idx) if ns else None
+    if ns and lines is None:
+        lines = complete_lines(problem, idx)
     for attempt in range(3):
         try:
             gram = _GramSolver(Gw, problem.n_strain, backend, _pick_rows(problem, idx, attempt, lines))
@@ -1225,16 +1230,18 @@ class ExactSolver:
                 self.updates += 1
                 return out
         out = None
+        # the complete lattice lines of the set, once for every route that picks J (_pick_rows)
+        lines = complete_lines(problem, idx) if problem.n_strain else None
         if name == "pardiso":
             # a set too small for updates leaves the first set's factor in place (for independent_extension)
             keep = self.reuse and (self._base is None or idx.size > UPDATE_MIN_CONTACTS)
-            out = _exact_bordered_ldl(problem, idx, U0, keep=keep)
+            out = _exact_bordered_ldl(problem, idx, U0, keep=keep, lines=lines)
             if out is not None and keep:
                 self.close()
                 self._base = out[3]
                 out = out[:3]
         if out is None:
-            out = _exact_gram(problem, idx, U0, name)
+            out = _exact_gram(problem, idx, U0, name, lines=lines)
         if out is not None:
             return out
         if name == "pardiso" and idx.size > BORDERED_METIS_MAX_CONTACTS:
@@ -1244,7 +1251,7 @@ class ExactSolver:
             return None, U0, (f"no exact solve on this set: the bordered LDLᵀ lost a pivot and the contact-space "
                               f"route did not converge ({idx.size} contacts; SuperLU is not tried above "
                               f"{BORDERED_METIS_MAX_CONTACTS})")
-        return _exact_superlu(problem, idx, problem.G[idx], U0, self.permc_spec, backend=name)
+        return _exact_superlu(problem, idx, problem.G[idx], U0, self.permc_spec, backend=name, lines=lines)
 
 
 # --------------------------------------------------------------------------- active-set repair
