@@ -4,6 +4,7 @@ scalable exact solve on the active set, the fallback of method="auto", and load 
 Every comparison is between independent solvers (HiGHS dual simplex versus the interior
 point, PARDISO versus SuperLU) or against an identity; nothing is a stored number.
 """
+import dataclasses
 import os
 import warnings
 
@@ -298,6 +299,124 @@ def test_a_set_with_more_self_stresses_than_j_can_explain_is_factorised_once(hig
     monkeypatch.setattr(finalize.PardisoFactor, "factor", counted)
     assert finalize._exact_bordered_ldl(p, np.nonzero(ref.active | patch)[0], ref.U) is None
     assert len(calls) == 1
+
+
+class _Declining:
+    """An exact solver that declines every set: finish then certifies the iterate's own (f, U)."""
+
+    def __call__(self, active, U0):
+        return None, U0, "declined by the test"
+
+    def independent_extension(self, active, candidates):
+        return np.zeros(0, dtype=np.int64)
+
+
+@pytest.mark.parametrize("later", ["exact", "none"])
+def test_a_solution_certified_only_from_the_iterate_is_held_while_an_exact_one_may_follow(highs_solutions,
+                                                                                         monkeypatch, later):
+    """The first set sent to the exact solve is declined and its iterate certified at a loose tolerance (as an
+    iterate within 1e-8 whose set carries a self-stress is): that Solution is held, not returned. The iteration
+    goes on, and the exact solve of a later set is what comes out ("exact"); if every later finish fails
+    ("none"), the held Solution is returned, its message saying that no exact set followed. (The dense rank
+    test is switched off: it would prove this small set free of self-stress.)"""
+    from forcechain import certificate
+    from forcechain.solvers import ipm
+    monkeypatch.setattr(certificate, "RANK_TEST_MAX", 0)
+    ref = highs_solutions["walls-hex", 2]
+    real = ipm.finish
+    calls = []
+
+    def patched(problem, f0, U0, name, t0, it, version, tol, what, *a, **k):
+        calls.append(it)
+        if len(calls) == 1:
+            k["exact"] = _Declining()
+            return real(problem, f0, U0, name, t0, it, version, 1.0, what, *a, **k)
+        sol = real(problem, f0, U0, name, t0, it, version, tol, what, *a, **k)
+        if later == "none":
+            return dataclasses.replace(sol, status="failed")
+        return sol
+    monkeypatch.setattr(ipm, "finish", patched)
+    sol = solve_ipm(ref.problem, progress=False)
+    assert len(calls) >= 2
+    assert sol.success
+    if later == "exact":
+        assert sol.certificate.isostaticity.self_stress_free is True
+        _agree(ref, sol)
+    else:
+        assert sol.certificate.isostaticity.self_stress_free is not True
+        assert "declined by the test not used" in sol.message and "no exact set followed" in sol.message
+        assert sol.iterations == calls[0]
+
+
+def test_after_a_failed_early_try_the_next_sets_wait_for_the_iteration_to_settle(highs_solutions, monkeypatch):
+    """With the early thresholds loosened so that every iteration below μ = 1e-6 offers its set, the first (early,
+    quick) try is made to fail: the sets of the iterations after it reach the exact solve only once the iteration
+    has settled, thoroughly (no budget), and the answer is HiGHS's. Before, every unsettled iteration with a new
+    set paid for another early try (at 10⁶ discs, one factorisation of about 100 s each)."""
+    from forcechain.solvers import ipm
+    monkeypatch.setattr(ipm, "EARLY_MU", 1e-6)
+    monkeypatch.setattr(ipm, "EARLY_UNDECIDED", 1.0)
+    monkeypatch.setattr(ipm, "EARLY_UNDECIDED_MAX", 10**9)
+    ref = highs_solutions["periodic-30x30", 2]
+    real = ipm.finish
+    calls = []
+
+    def patched(*a, **k):
+        calls.append((a[5], k.get("budget")))  # a[5]: the iteration
+        sol = real(*a, **k)
+        return dataclasses.replace(sol, status="failed") if len(calls) == 1 else sol
+    monkeypatch.setattr(ipm, "finish", patched)
+    sol = solve_ipm(ref.problem, progress=False)
+    assert sol.success, sol.message
+    _agree(ref, sol)
+    first, budget = calls[0]
+    assert budget is not None, "the first try was not an early one"
+    later = [b for it, b in calls if it > first]
+    assert later and all(b is None for b in later), calls
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+def test_a_quick_exact_solver_gives_up_a_set_with_a_self_stress_after_one_factorisation(highs_solutions,
+                                                                                        monkeypatch):
+    """C* of a periodic cell plus one contact between two of its held discs: one self-stress (dense rank), so
+    the bordered LDLᵀ loses one pivot whatever J. A thorough ExactSolver tries the three choices of J and then
+    the contact-space route; a quick one (an interior point's early try) factorises once, tries no other
+    route, and says so."""
+    ref = highs_solutions["periodic-30x30", 1]
+    p = ref.problem
+    x = p.sample.x
+    centre = np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1))
+    near = np.linalg.norm(x - x[centre], axis=1) < 1.1 * p.sample.spacing
+    act = None
+    for j in np.nonzero(near[p.contact_i] & near[p.contact_j] & ~ref.active)[0]:
+        trial = ref.active.copy()
+        trial[j] = True
+        idx = np.nonzero(trial)[0]
+        if idx.size - np.linalg.matrix_rank(p.G[idx].toarray()) == 1:
+            act = trial
+            break
+    assert act is not None, "no contact of the patch closes a self-stress with C*"
+    calls, routes = [], []
+    real, gram = finalize.PardisoFactor.factor, finalize._exact_gram
+
+    def counted(self, data=None):
+        if self.mtype == -2:
+            calls.append(self.n)
+        return real(self, data)
+
+    def spied(*a, **k):
+        routes.append("gram")
+        return gram(*a, **k)
+    monkeypatch.setattr(finalize.PardisoFactor, "factor", counted)
+    monkeypatch.setattr(finalize, "_exact_gram", spied)
+    with finalize.ExactSolver(p, quick=True) as exact:
+        f, U, msg = exact(act, ref.U)
+    assert f is None and "quick try" in msg and "first choice of J" in msg
+    assert len(calls) == 1 and routes == []
+    calls.clear()
+    with finalize.ExactSolver(p) as exact:
+        exact(act, ref.U)
+    assert len(calls) == 3 and routes == ["gram"]
 
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")

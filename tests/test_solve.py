@@ -419,6 +419,28 @@ def test_a_mended_set_leaves_out_its_closed_contacts_without_force_in_the_same_r
     assert status[1].startswith("mending the set (worst residual ")
 
 
+def test_a_finish_on_a_budget_starts_no_mending_round_once_it_is_spent():
+    """The same wrong set (C* of a walls hexagon without its strongest contact) certified three ways: without a
+    budget the mending rounds bring back C*; with a budget of 0 s no round is run and the result is marked
+    failed, with a message that says why; with a generous budget the rounds run as without one."""
+    from forcechain.solvers.highs import finish
+    ref = solve_ok(fc.hexagon(8, seed=4), "walls")
+    p = ref.problem
+    idx = np.nonzero(ref.active)[0]
+    wrong = ref.active.copy()
+    wrong[idx[np.argmax(ref.force[idx])]] = False
+    args = (p, np.where(wrong, ref.force, 0.0), ref.U, "test", 0.0, 0, "test", 1e-8, "test")
+    status = []
+    spent = finish(*args, active=wrong, budget=0.0, report=status.append)
+    assert not spent.success and spent.status == "failed"
+    assert "mending stopped after 0 round(s), its budget of 0 s spent" in spent.message
+    assert status == [f"exact solve on {int(wrong.sum())} contacts"]
+    for budget in (None, 1e6):
+        sol = finish(*args, active=wrong, budget=budget)
+        assert sol.success and "mended in" in sol.message, sol.message
+        np.testing.assert_array_equal(sol.active, ref.active)
+
+
 @pytest.mark.parametrize(("bc", "sample", "stress"), [
     ("periodic", fc.periodic_cell(24, 24, alpha=0.01, seed=3), (1.0, 1.0, 0.0)),
     ("walls", fc.hexagon(9, seed=2), (1.2, 0.8, 0.1)),

@@ -750,12 +750,21 @@ def _equilibrium_scale(problem) -> np.ndarray:
     return scale
 
 
+#: In the bordered LDLᵀ's order each contact comes after the block of this many consecutive disc positions (of
+#: the METIS order) that holds its later disc, not right after that disc: fewer, larger supernodes. Measured on
+#: the certified sets (same answers, no perturbed pivot): 316 × 316, factorisation 1.74 → 1.15 s (medians of 3;
+#: B = 8: 1.27 s, 64: 1.37 s), 8.9 → 9.7 M entries in L; 10⁶ discs, 54.7 → 31.9 s, 116.6 → 125.3 M entries, the
+#: whole exact solve 78 → 53 s.
+BORDERED_CONTACT_BLOCK = 16
+
+
 def _bordered_keys(Gw: sp.csr_matrix, n_strain: int) -> np.ndarray:
     """Sort keys of the unknowns of ``[[I, Gᵀ], [G, 0]]`` (U, then f): discs by METIS, each contact after its discs.
 
     The disc dofs are ordered by METIS nested dissection of the disc graph (the
-    pattern of ``G_dᵀ G_d``), each contact comes right after the later of its
-    discs' dofs, the dense strain dofs come last. A contact's pivot is then
+    pattern of ``G_dᵀ G_d``), each contact comes after the later of its
+    discs' dofs (at the end of its block of ``BORDERED_CONTACT_BLOCK`` disc
+    positions), the dense strain dofs come last. A contact's pivot is then
     ``−|G_c|²`` less the couplings already eliminated, never a structural zero,
     and the factor has the fill of the disc stiffness. With strain columns the
     disc part G_d alone carries the self-stresses of the stresses the network
@@ -775,7 +784,9 @@ def _bordered_keys(Gw: sp.csr_matrix, n_strain: int) -> np.ndarray:
     pos = np.empty(md, dtype=np.int64)
     pos[order_d] = np.arange(md)
     last = np.maximum.reduceat(pos[Gd.indices], Gd.indptr[:-1]) if Gd.nnz else np.zeros(k, dtype=np.int64)
-    return np.concatenate([pos.astype(np.float64), np.full(n_strain, np.inf), last + 0.5])
+    B = BORDERED_CONTACT_BLOCK
+    after = (last // B + 1) * B - 0.5  # after the block of B disc positions that holds its later disc
+    return np.concatenate([pos.astype(np.float64), np.full(n_strain, np.inf), after])
 
 
 def _bordered_order(key: np.ndarray, m: int, J=()) -> np.ndarray:
@@ -785,7 +796,7 @@ def _bordered_order(key: np.ndarray, m: int, J=()) -> np.ndarray:
     return np.argsort(key, kind="stable")
 
 
-def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None):
+def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders: int = 3):
     """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
 
     ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
@@ -800,7 +811,7 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None):
 
     ``keep``: return (f, U, message, base), base a :class:`_BorderedBase` holding the factor for
     nearby sets (the caller frees it), instead of freeing the factor. ``lines``: :func:`complete_lines` of
-    ``idx`` if at hand.
+    ``idx`` if at hand. ``orders``: how many choices of J to try (at most three) before giving up.
     """
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
@@ -813,7 +824,8 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None):
     fac = None
     if ns and lines is None:
         lines = complete_lines(problem, idx)
-    for attempt in range(3 if ns else 1):  # J must leave G_d's other rows independent: other J if a pivot is lost
+    # J must leave G_d's other rows independent: another J if a pivot is lost
+    for attempt in range(min(orders, 3) if ns else 1):
         try:
             J = _pick_rows(problem, idx, attempt, lines)
             fac = PardisoFactor(upper, mtype=-2, perm=_bordered_order(key, m, J)).factor()
@@ -1184,10 +1196,19 @@ class ExactSolver:
     large, becomes the base; smaller sets leave the first factor in place, which
     :meth:`independent_extension` uses at every size. Use as a context manager
     (or call :meth:`close`) to free the kept factor.
+
+    ``quick`` (PARDISO only): a set whose bordered LDLᵀ loses a pivot in the first choice of J is given up at
+    once, without the other two choices, the contact-space route or SuperLU: for a set an interior point
+    offers before it has settled (:data:`forcechain.solvers.ipm.EARLY_MU`), which its next iterations
+    replace if it is wrong. Measured at 10⁶ discs: such a set (372 undecided contacts) took three
+    factorisations of 50 s, each with one lost pivot, and 26 s in the contact-space route, before the next
+    iteration's set.
     """
 
-    def __init__(self, problem, *, backend: str = "auto", permc_spec: str | None = None, reuse: bool = True):
+    def __init__(self, problem, *, backend: str = "auto", permc_spec: str | None = None, reuse: bool = True,
+                 quick: bool = False):
         self.problem = problem
+        self.quick = quick
         self.backend = resolve_backend(backend)
         self.permc_spec = permc_spec
         self.reuse = reuse and self.backend == "pardiso"
@@ -1235,11 +1256,14 @@ class ExactSolver:
         if name == "pardiso":
             # a set too small for updates leaves the first set's factor in place (for independent_extension)
             keep = self.reuse and (self._base is None or idx.size > UPDATE_MIN_CONTACTS)
-            out = _exact_bordered_ldl(problem, idx, U0, keep=keep, lines=lines)
+            out = _exact_bordered_ldl(problem, idx, U0, keep=keep, lines=lines, orders=1 if self.quick else 3)
             if out is not None and keep:
                 self.close()
                 self._base = out[3]
                 out = out[:3]
+            if out is None and self.quick:
+                return None, U0, ("no exact solve on this set in a quick try: the bordered LDLᵀ in the first choice "
+                                  "of J gave no proof of rank (a self-stress, or a J that a thorough try would change)")
         if out is None:
             out = _exact_gram(problem, idx, U0, name, lines=lines)
         if out is not None:

@@ -112,7 +112,7 @@ def _without_forceless(problem, active, force):
 
 
 def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory=None, *, active=None,
-           exact: ExactSolver | None = None, report=None) -> Solution:
+           exact: ExactSolver | None = None, report=None, budget: float | None = None) -> Solution:
     """Shared ending of every method: active set by force, exact isostatic solve, certificate.
 
     The exact solution is kept when it certifies; otherwise the set is mended by
@@ -122,7 +122,8 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
     :class:`ExactSolver` (kept open, with the factor it holds), else one of its own.
     Closed contacts without force leave every set before it is certified
     (:func:`_without_forceless`). ``report``: called with a short status string
-    before the exact solve and before each mending round (a progress bar's postfix).
+    before the exact solve and before each mending round (a progress bar's postfix). ``budget``: seconds
+    the mending rounds may take (no round is started after; None: no limit).
     """
     fs = problem.force_scale
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
@@ -131,6 +132,7 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
         # the factor of this set serves the mending rounds
         report(f"exact solve on {int(active.sum())} contacts")
         f1, U1, msg = exact(active, U0)
+        start = time.perf_counter()
         if f1 is not None:
             a1, f1c, k = _without_forceless(problem, active, f1)
             cert = certify(problem, f1c, U1, a1, tol, self_stress_free=True)
@@ -138,15 +140,26 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
                 left = f" ({k} closed contact(s) without force left out)" if k else ""
                 return Solution(problem, f1c, U1, a1, name, "optimal", f"{what}; {msg}{left}; certified",
                                 cert, time.perf_counter() - t0, iterations, version, trajectory)
-            report(f"mending the set (worst residual {cert.worst:.1e})")
-            for r, (a2, f2, U2, msg2) in enumerate(repair_rounds(problem, active, f1, U1, exact=exact), 1):
+            def spent():
+                return budget is not None and time.perf_counter() - start > budget
+            stopped = budget is not None and budget <= 0
+            rounds = () if stopped else repair_rounds(problem, active, f1, U1, exact=exact)
+            if not stopped:
+                report(f"mending the set (worst residual {cert.worst:.1e})")
+            r = 0
+            for r, (a2, f2, U2, msg2) in enumerate(rounds, 1):
                 a2, f2, k = _without_forceless(problem, a2, f2)
                 cert2 = certify(problem, f2, U2, a2, tol, self_stress_free=True)
                 if cert2.ok:
                     left = f" ({k} closed contact(s) without force left out)" if k else ""
                     return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}{left}; certified",
                                     cert2, time.perf_counter() - t0, iterations, version, trajectory)
+                stopped = spent()
+                if stopped:
+                    break
                 report(f"mending round {r + 1} (worst residual {cert2.worst:.1e})")
+            if stopped:
+                msg += f"; mending stopped after {r} round(s), its budget of {budget:.3g} s spent"
     cert0 = certify(problem, f0, U0, active, tol)
     if cert0.ok:
         return Solution(problem, f0, U0, active, name, "optimal", f"{what}; certified ({msg} not used)",

@@ -62,9 +62,14 @@ Termination. The iteration stops as soon as the active set is clear: every
 contact is decided by ``f_l/s_l`` being far above or below 1 (strict
 complementarity), or μ < ``EARLY_MU`` with few contacts undecided; then the
 exact solve on that set and the certificate are done by
-:func:`forcechain.solvers.highs.finish`. If the certificate fails, the set
-widened by its undecided contacts and the sets of the last iterations are
-tried, and the iteration resumes from where it stopped.
+:func:`forcechain.solvers.highs.finish`. A set offered before every contact is
+decided gets a quick try (one choice of J, mending rounds on a budget of a few
+iterations' time, ``EARLY_MENDING_ITERATIONS``), and a thorough one if the
+iteration settles on it. If the certificate fails, the set widened by its
+undecided contacts and the sets of the last iterations are tried, and the
+iteration resumes from where it stopped. Only a set proved free of self-stress
+ends the iteration; one certified from the iterate alone is held until the
+iteration ends.
 """
 from __future__ import annotations
 
@@ -133,6 +138,15 @@ HISTORY_SETS = 4
 EARLY_MU = 1e-9
 EARLY_UNDECIDED = 2e-3
 EARLY_UNDECIDED_MAX = 500
+#: Such an early try is a quick one (:class:`ExactSolver` ``quick``: one choice of J), and its mending rounds stop
+#: once they have taken as long as this many interior-point iterations (the median so far): a wrong early set is
+#: replaced by the next iterations' for less. Measured at 10⁶ discs (about 20 s an iteration): the early sets of
+#: iterations 38 (372 undecided) and 39 (64 undecided) failed after 211 s (three choices of J, then the
+#: contact-space route) and 756 s (five mending rounds); that of iteration 40 (11 undecided) certified in 70 s.
+EARLY_MENDING_ITERATIONS = 4
+#: ... and after one early try has failed, the next sets wait for the iteration to settle. Measured at 10⁶ discs
+#: (25 s an iteration that day): the quick tries of iterations 38 and 39 failed after about 100 s each (one
+#: factorisation each, a lost pivot), and the set of iteration 40, settled, certified.
 
 #: Without a kept factor of the failed set (whose Schur complement picks the undecided contacts that close no
 #: self-stress), it is retried widened by all its undecided contacts only when there are at most this many: each
@@ -420,26 +434,44 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     s += shift / f.sum()
     traj = {"mu": [], "primal": [], "dual": [], "undecided": [], "step": []}
     bar = _progress_bar(progress, max_iter, f"ipm {problem.sample.label}")
+    it = 0
 
     def report(status):
         """The finishing steps on the bar: an exact solve or a mending round can take minutes at 10⁶ discs."""
         if bar is not None:
             bar.set_postfix_str(f"it {it}: {status}")
     sol = None
-    it = 0
     attempts = 0
     first_fail = None
     last_cand = None
+    last_quick = False  # last_cand had only an early, quick try (no choice of J but the first, mending on a budget)
+    early_failed = False  # an early try has failed: the next sets wait for the iteration to settle
     last_msg = "iteration cap reached before the active set was clear"
     history = []   # (iteration, μ, set f/s > 1, f, U) of the last iterations with μ < HISTORY_MU, distinct sets
     tried = set()  # sets already certified in vain
     history_tried = False
+    it_seconds = []  # wall time of each iteration (the budget of an early try's mending rounds)
+    held = []  # a Solution certified from the iterate alone, its set not proved free of self-stress (exact_or_hold)
+
+    def exact_or_hold(sol):
+        """True for a Solution certified through an exact solve (its set proved free of self-stress). One that
+        only the iterate's own (f, U) certified is held, the iteration goes on, and it is returned only if no
+        exact one follows. Measured in the default campaign: a pressure hexagon p = 40 (seed 13) was certified
+        that way at iteration 17 (worst residual 1.9e-9, 5 contacts of 2e-6 f_s closing a self-stress, N* = 6 161),
+        where iteration 18 gives the exact set (N* = 6 156, 1e-13)."""
+        if not sol.success:
+            return False
+        if sol.certificate.isostaticity.self_stress_free is True:
+            return True
+        if not held:
+            held.append(sol)
+        return False
 
     def history_sets():
         return [(mask, f_h, U_h, f"that of iteration {it_h} (μ = {mu_h:.1e}) is used")
                 for it_h, mu_h, mask, f_h, U_h in reversed(history)]
 
-    def try_sets(alternatives, it, exact=None):
+    def try_sets(alternatives, it, exact=None, budget=None):
         """Certify each set not tried yet, from its own iterate; the first Solution that passes, or None."""
         for mask, f_a, U_a, how in alternatives:
             if mask.tobytes() in tried:
@@ -447,8 +479,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             tried.add(mask.tobytes())
             sol_a = finish(problem, np.where(mask, f_a, 0.0) * fs, U_a * hs, "ipm", t0, it, _version(ne.backend),
                            tol, f"interior point: the set of iteration {it} failed, {how}",
-                           trajectory=_traj_arrays(traj), active=mask, exact=exact, report=report)
-            if sol_a.success:
+                           trajectory=_traj_arrays(traj), active=mask, exact=exact, report=report, budget=budget)
+            if exact_or_hold(sol_a):
                 return sol_a
         return None
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
@@ -460,6 +492,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             if first_fail is not None and it - first_fail >= AFTER_FAIL_ITERATIONS:
                 break  # iterating on past a failed set rarely helps (the primal residual has stalled)
             it += 1
+            t_it = time.perf_counter()
             mu = float(f @ s) / N
             r_p = F - ne.GT(f)
             r_d = h0 - ne.G(U) - s
@@ -524,6 +557,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             for key, val in (("mu", float(f @ s) / N), ("primal", prim), ("dual", dual),
                              ("undecided", undecided), ("step", min(ap, ad))):
                 traj[key].append(val)
+            it_seconds.append(time.perf_counter() - t_it)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"mu={traj['mu'][-1]:.1e} undecided={undecided}")
@@ -534,11 +568,16 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     history.append((it, mu_now, now, f.copy(), U.copy()))
                     del history[:-HISTORY_SETS - 1]
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
-            early = mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
+            early = (mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
+                     and not early_failed)
             settled = undecided == 0 or mu_now < 1e-13 or (stalled and mu_now < 1e-8)
             if settled or early:
                 cand = ratio > 1.0
-                if last_cand is not None and np.array_equal(cand, last_cand):
+                # an early set tried quickly gets its thorough try once the iteration has settled on it. Measured in
+                # the default campaign: three walls hexagons (p = 15–30) whose early set needed mending otherwise
+                # iterated on to AFTER_FAIL_ITERATIONS (13 → 24 iterations) before the final finish mended it
+                again = settled and last_quick
+                if last_cand is not None and np.array_equal(cand, last_cand) and not again:
                     if first_fail is None and mu_now < 1e-12:
                         # converged onto a set that already failed (found at a larger μ): the count of
                         # AFTER_FAIL_ITERATIONS starts here too. Measured at n = 12 544, σ11/σ22 = 3: the set
@@ -552,17 +591,21 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                             return sol_a
                     continue  # the same set already failed its certificate: iterate on
                 attempts += 1
-                last_cand = cand
+                last_cand, last_quick = cand, not settled
                 f0 = np.where(cand, f, 0.0) * fs
-                with ExactSolver(problem, backend=ne.backend) as exact:  # cand's factor also serves its widened set
+                # before the iteration has settled: a quick try, its mending rounds on a budget
+                # (EARLY_MENDING_ITERATIONS); cand's factor also serves its widened set
+                budget = None if settled else EARLY_MENDING_ITERATIONS * float(np.median(it_seconds))
+                with ExactSolver(problem, backend=ne.backend, quick=not settled) as exact:
                     sol = finish(problem, f0, U * hs, "ipm", t0, it, _version(ne.backend), tol,
                                  f"interior point{' (warm start)' if start is not None else ''}: "
                                  f"active set clear after {it} iterations", trajectory=_traj_arrays(traj), exact=exact,
-                                 report=report)
-                    if sol.success:
+                                 report=report, budget=budget)
+                    if exact_or_hold(sol):
                         return sol
                     last_msg = sol.message
                     tried.add(cand.tobytes())
+                    early_failed = early_failed or not settled
                     # then the set widened by the undecided contacts: a weak structure the set misses is often among
                     # them; its exact solve gives the extra contacts' forces, and repair_rounds drops those ≤ 0.
                     # Measured at n = 12 544 under σ11/σ22 = 3 (seed 1): the set of iteration 21 missed a chain of 2
@@ -578,7 +621,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     if join.size:
                         wide[join] = True
                         sol_a = try_sets([(wide, f, U, f"widened by {join.size} of its {pool.size} undecided contact(s) "
-                                                       f"(those independent of it)")], it, exact)
+                                                       f"(those independent of it)")], it, exact, budget)
                         if sol_a is not None:
                             return sol_a
                 alternatives = []
@@ -610,6 +653,9 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     cand = f / s > 1.0
     out = finish(problem, np.where(cand, f, 0.0) * fs, U * hs, "ipm", t0, it, _version(ne.backend), tol,
                  f"interior point stopped after {it} iterations ({last_msg})", trajectory=_traj_arrays(traj))
+    if held and not exact_or_hold(out):
+        return dataclasses.replace(held[0], solve_seconds=time.perf_counter() - t0, message=(
+            f"{held[0].message}; no exact set followed in the {it} iterations"))
     return out
 
 
