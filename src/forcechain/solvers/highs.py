@@ -132,7 +132,7 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
         # the factor of this set serves the mending rounds
         report(f"exact solve on {int(active.sum())} contacts")
         f1, U1, msg = exact(active, U0)
-        start = time.perf_counter()
+        deadline = None if budget is None else time.perf_counter() + budget
         if f1 is not None:
             a1, f1c, k = _without_forceless(problem, active, f1)
             cert = certify(problem, f1c, U1, a1, tol, self_stress_free=True)
@@ -140,8 +140,6 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
                 left = f" ({k} closed contact(s) without force left out)" if k else ""
                 return Solution(problem, f1c, U1, a1, name, "optimal", f"{what}; {msg}{left}; certified",
                                 cert, time.perf_counter() - t0, iterations, version, trajectory)
-            def spent():
-                return budget is not None and time.perf_counter() - start > budget
             stopped = budget is not None and budget <= 0
             rounds = () if stopped else repair_rounds(problem, active, f1, U1, exact=exact)
             if not stopped:
@@ -154,7 +152,7 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
                     left = f" ({k} closed contact(s) without force left out)" if k else ""
                     return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}{left}; certified",
                                     cert2, time.perf_counter() - t0, iterations, version, trajectory)
-                stopped = spent()
+                stopped = deadline is not None and time.perf_counter() > deadline
                 if stopped:
                     break
                 report(f"mending round {r + 1} (worst residual {cert2.worst:.1e})")
