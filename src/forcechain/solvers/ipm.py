@@ -143,10 +143,10 @@ EARLY_UNDECIDED_MAX = 500
 #: replaced by the next iterations' for less. Measured at 10⁶ discs (about 20 s an iteration): the early sets of
 #: iterations 38 (372 undecided) and 39 (64 undecided) failed after 211 s (three choices of J, then the
 #: contact-space route) and 756 s (five mending rounds); that of iteration 40 (11 undecided) certified in 70 s.
+#: After one early try has failed, the next sets wait for the iteration to settle: measured there (25 s an
+#: iteration that day), the quick tries of iterations 38 and 39 failed after about 100 s each (one factorisation
+#: each, a lost pivot), and the set of iteration 40, settled, certified.
 EARLY_MENDING_ITERATIONS = 4
-#: ... and after one early try has failed, the next sets wait for the iteration to settle. Measured at 10⁶ discs
-#: (25 s an iteration that day): the quick tries of iterations 38 and 39 failed after about 100 s each (one
-#: factorisation each, a lost pivot), and the set of iteration 40, settled, certified.
 
 #: Without a kept factor of the failed set (whose Schur complement picks the undecided contacts that close no
 #: self-stress), it is retried widened by all its undecided contacts only when there are at most this many: each
