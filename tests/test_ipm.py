@@ -16,6 +16,7 @@ import forcechain as fc
 from forcechain.errors import InputError
 from forcechain.solvers import finalize
 from forcechain.solvers.finalize import exact_on_active_set, pardiso_available
+from forcechain.solvers import ipm as ipm_module
 from forcechain.solvers.ipm import NormalEquations, biaxial_stresses, solve_ipm
 from conftest import make_cases
 
@@ -107,6 +108,87 @@ def test_normal_equations_identity(bc, make, backend):
         np.testing.assert_allclose(M @ dU, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
     finally:
         ne.free()
+
+
+def _disc_block_matrix(p, D, keep):
+    """M of :meth:`NormalEquations.reduced`, built contact by contact: G_Kᵀ D G_K, plus for each dropped contact l
+    touching c groups (each disc, the strain) c D_l g_gᵀ g_g for each of its parts g_g (dense, n_dof × n_dof)."""
+    G = p.G.tocsr()
+    groups = np.full(p.n_dof, -1)
+    for disc, cols in enumerate(p.disc_dof):
+        groups[cols[cols >= 0]] = disc
+    groups[p.n_dof - p.n_strain:] = p.sample.n_discs
+    rows, cols, vals, weights = [], [], [], []
+    for l in np.nonzero(~keep)[0]:
+        idx, val = G.indices[G.indptr[l]:G.indptr[l + 1]], G.data[G.indptr[l]:G.indptr[l + 1]]
+        parts = [g for g in np.unique(groups[idx[val != 0]])]
+        for g in parts:
+            sel = (groups[idx] == g) & (val != 0)
+            rows += [len(weights)] * int(sel.sum())
+            cols += list(idx[sel])
+            vals += list(val[sel])
+            weights.append(len(parts) * D[l])
+    S = sp.csr_matrix((vals, (rows, cols)), shape=(len(weights), p.n_dof))
+    Gk = G[np.nonzero(keep)[0]]
+    return (Gk.T @ sp.diags(D[keep]) @ Gk + S.T @ sp.diags(np.asarray(weights)) @ S).toarray()
+
+
+@pytest.mark.parametrize("bc,make", [CASES[0], CASES[1], CASES[3]], ids=["periodic", "walls", "pressure"])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_reduced_normal_matrix_replaces_the_dropped_rows_by_their_disc_blocks(bc, make, backend, monkeypatch):
+    """The matrix of :meth:`NormalEquations.reduced` equals its definition built contact by contact, bounds Gᵀ D G
+    from above, has a sparser pattern, and its solve inverts it; the conjugate gradients it preconditions solve
+    Gᵀ D G itself."""
+    p = fc.assemble(make(2), bc, (1.2, 0.9, 0.1))
+    rng = np.random.default_rng(4)
+    D = rng.lognormal(0.0, 2.0, p.n_contacts)
+    keep = D > np.quantile(D, 0.4)  # the weakest contacts dropped, as the interior point drops the open ones
+    ne = NormalEquations(p, backend)
+    red = ne.reduced(keep)
+    try:
+        M = _disc_block_matrix(p, D, keep)
+        up = sp.csr_matrix((red.assemble(D), red.upper.indices, red.upper.indptr), shape=red.upper.shape).toarray()
+        np.testing.assert_allclose(np.triu(M), up, rtol=1e-12, atol=1e-12 * np.abs(M).max())
+        K = (p.G.T @ sp.diags(D) @ p.G).toarray()
+        assert np.linalg.eigvalsh(M - K).min() >= -1e-10 * np.abs(K).max()
+        assert red.upper.nnz < ne.upper.nnz
+        red.assemble_factor(D, 1e-14)
+        rhs = rng.standard_normal(p.n_dof)
+        np.testing.assert_allclose(M @ red.solve_regularised(rhs), rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
+        err0 = np.abs(K @ red.solve(D, rhs, refine=0) - rhs).max()
+        monkeypatch.setattr(ipm_module, "REDUCED_CG_ITERATIONS", 100)
+        err = np.abs(K @ red.solve(D, rhs, refine=1) - rhs).max()
+        assert err0 > 1e-2 * np.abs(rhs).max() and err < 1e-5 * np.abs(rhs).max()
+        # keeping every contact gives back the matrix of ne itself
+        whole = ne.reduced(np.ones(p.n_contacts, dtype=bool))
+        try:
+            np.testing.assert_array_equal(whole.upper.indptr, ne.upper.indptr)
+            np.testing.assert_array_equal(whole.upper.indices, ne.upper.indices)
+            np.testing.assert_allclose(whole.assemble(D), ne.assemble(D), rtol=1e-14)
+        finally:
+            whole.free()
+    finally:
+        red.free()
+        ne.free()
+
+
+@pytest.mark.parametrize("readmit", ["default", "every-iteration"])
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_an_interior_point_on_reduced_normal_matrices_agrees_with_highs(highs_solutions, cid, readmit, monkeypatch):
+    """With the reduction on at every size, the interior point still finds HiGHS's active set and forces; also when
+    any dropped contact with a force readmits (a new reduced matrix at nearly every iteration)."""
+    monkeypatch.setattr(ipm_module, "REDUCE_MIN_UNKNOWNS", 0)
+    if readmit == "every-iteration":
+        monkeypatch.setattr(ipm_module, "REDUCE_READMIT", 0.0)
+    ref = highs_solutions[cid, 2]
+    sol = solve_ipm(ref.problem, progress=False)
+    assert sol.success, sol.message
+    assert sol.certificate.isostaticity.self_stress_free is True
+    kept = sol.trajectory["kept"]
+    assert kept[0] == 1.0 and kept.min() < 0.7  # the matrix was reduced
+    if readmit == "every-iteration":
+        assert np.count_nonzero(np.diff(kept)) >= 0.5 * np.count_nonzero(kept < 1.0)
+    _agree(ref, sol)
 
 
 @pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
@@ -658,6 +740,26 @@ def test_paper_scale_cell_agrees_with_highs():
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     _agree(ref, sol)
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("stress", [(1.0, 1.0, 0.0), (1.5, 0.5, 0.2)], ids=["isotropic", "sheared"])
+def test_a_cell_above_the_reduction_size_finds_the_set_of_the_whole_normal_matrix(stress, monkeypatch):
+    """250 × 250 (1.25e5 unknowns, above REDUCE_MIN_UNKNOWNS): the interior point on reduced normal matrices and on
+    the whole one find the same exactly certified set and forces (HiGHS would take too long here)."""
+    from forcechain.solvers import ipm
+    assert 2 * 250 * 250 >= ipm.REDUCE_MIN_UNKNOWNS
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = fc.assemble(fc.periodic_cell(250, 250, seed=3), "periodic", stress)
+    red = solve_ipm(p, progress=False).raise_for_status()
+    assert red.trajectory["kept"].min() < 0.6
+    monkeypatch.setattr(ipm, "REDUCE_MIN_UNKNOWNS", 10**12)
+    whole = solve_ipm(p, progress=False).raise_for_status()
+    assert whole.trajectory["kept"].min() == 1.0
+    for sol in (red, whole):
+        assert sol.certificate.isostaticity.self_stress_free is True
+    _agree(whole, red)
 
 
 @pytest.mark.validation

@@ -58,6 +58,20 @@ step; −20 % iterations measured), separate primal and dual step lengths.
 Start: the uniform field f_l = b_k, which satisfies ``Gᵀ f = F`` exactly, with
 U = 0 (s = h0 > 0), shifted to balance the products (Mehrotra's shift).
 
+Reduced normal matrices (large samples). Near the optimum about 60 % of the
+contacts are open (f/s → 0): their terms of Gᵀ D G are negligible, yet they set
+the cost of its factor, whose fill depends on the pattern, not on the values
+(measured at 10⁶ discs: 28–32 s for the whole matrix, 7.5 s with the open
+contacts' rows left out). From ``REDUCE_MIN_UNKNOWNS`` unknowns on, once enough
+contacts are open, a reduced matrix M is factorised instead: each open contact's
+row is replaced by its disc blocks, so that M ⪰ Gᵀ D G and its pattern is that
+of the other contacts (:meth:`NormalEquations.reduced`, analysed anew each time
+the open set has grown or a dropped contact closes). G and Gᵀ stay exact, so
+every step satisfies the dual and complementarity equations exactly; the primal
+one is solved by conjugate gradients on Gᵀ D G preconditioned by M, and what
+they leave is the next iteration's primal residual. The exact solve and the
+certificate do not depend on any of this.
+
 Termination. The iteration stops as soon as the active set is clear: every
 contact is decided by ``f_l/s_l`` being far above or below 1 (strict
 complementarity), or μ < ``EARLY_MU`` with few contacts undecided; then the
@@ -154,6 +168,27 @@ EARLY_MENDING_ITERATIONS = 4
 #: missing chain; 70 at 160×160 (1.3 s) and 293 at 1000×1000 (176 s) gave sets with a self-stress.
 WIDEN_MAX_UNDECIDED = 32
 
+#: From this many unknowns on, the interior point factorises reduced normal matrices (module docstring, "Reduced
+#: normal matrices"): once a fraction REDUCE_MIN_DROP of the contacts is open (f/s < REDUCE_OPEN), their rows are
+#: replaced by their disc blocks (:meth:`NormalEquations.reduced`, a new analysis), and again each time REDUCE_MIN_DROP
+#: more have opened or a dropped one has closed up to f/s > REDUCE_READMIT. Measured (periodic cells, isotropic load,
+#: same runs, a noisy machine): 112 × 112 (2.5e4 unknowns, REDUCE_OPEN 1e-3) 3.4–3.5 s against 3.2–3.5 s, one more
+#: iteration; 316 × 316 60–62 s against 76 s, the same set; 1000 × 1000: factorisations of 21–25, 11–13 and 7–9 s
+#: with 85, 67 and 52 % of the contacts kept, against 28–32 s for the whole matrix; each new analysis 28–36 s.
+REDUCE_MIN_UNKNOWNS = 100_000
+REDUCE_MIN_DROP = 0.15
+#: ... open: f/s below this (scaled). Measured at 316 × 316: at 1e-2 the first reduction comes four iterations earlier
+#: than at 1e-3 (iteration 10 against 14), and the iteration count is the same (28 against 29, 29 unreduced); at 10⁶
+#: 1 252 s, 41 iterations (with conjugate gradients) against 1 312 s, 49 iterations (1e-3, refinement only).
+REDUCE_OPEN = 1e-2
+REDUCE_READMIT = 3e-2
+#: On a reduced matrix each corrector's solve is refined by at most this many conjugate-gradient steps (on Gᵀ D G,
+#: preconditioned by the reduced factor; :meth:`NormalEquations.solve`), stopped once the residual is below
+#: REDUCED_CG_TOL · μ. Without them, at REDUCE_OPEN = 1e-2 on 316 × 316, the primal residual stalled near 1e-4 and the
+#: iteration had not converged after 45 iterations (28 with them).
+REDUCED_CG_ITERATIONS = 10
+REDUCED_CG_TOL = 1e-1
+
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
 
@@ -210,6 +245,56 @@ class NormalEquations:
         self.Gd = Gd
         self.GdT = Gd.T.tocsr()
         self.Ge = G[:, md:].toarray() if ns else np.zeros((N, 0))
+        # the disc of each disc unknown (the groups a dropped contact's row is split into, :meth:`reduced`)
+        free = problem.disc_dof >= 0
+        self._dof_disc = np.empty(md, dtype=np.int64)
+        self._dof_disc[problem.disc_dof[free]] = np.nonzero(free)[0]
+        self.kept = None  # the contacts whose rows the matrix holds exactly (None: all, see :meth:`reduced`)
+        self._rows = self._mult = None
+        self._build(Gd, self.GdT, self.Ge, threads)
+
+    def reduced(self, keep, threads: int | None = None) -> "NormalEquations":
+        """The same operators (``G``, ``Gᵀ``), a sparser matrix: the rows of the contacts outside ``keep`` (N,
+        bool) are replaced by their disc blocks alone (see :data:`REDUCE_MIN_UNKNOWNS`). A contact l touching c
+        groups (each disc, and the strain if its row has strain entries) adds ``c D_l g_gᵀ g_g`` for each of its
+        parts g_g instead of ``D_l gᵀ g``: that is ⪰ the exact term (Cauchy–Schwarz), so the matrix M ⪰ Gᵀ D G,
+        equal to it but for those contacts, and M is a sound preconditioner for the conjugate gradients of
+        :meth:`solve`. The new pattern is analysed again; call :meth:`free` on the result."""
+        keep = np.asarray(keep, dtype=bool)
+        out = object.__new__(NormalEquations)
+        out.__dict__.update({k: getattr(self, k) for k in ("N", "m", "md", "ns", "backend", "Gd", "GdT", "Ge",
+                                                           "_dof_disc")})
+        kept = np.nonzero(keep)[0]
+        drop = np.nonzero(~keep)[0]
+        Gx = self.Gd[drop].tocoo()
+        group = drop.size * self._dof_disc[Gx.col] + Gx.row  # one row per (dropped contact, disc)
+        ukey, split = np.unique(group, return_inverse=True)
+        n_split = ukey.size
+        split_of = ukey % max(drop.size, 1)  # the dropped contact of each split row
+        S = sp.csr_matrix((Gx.data, (split.ravel(), Gx.col)), shape=(n_split, self.md))
+        mult = np.bincount(split_of, minlength=drop.size).astype(np.float64)
+        if self.ns:
+            has_e = np.any(self.Ge[drop] != 0.0, axis=1)
+            mult += has_e
+            e_rows = drop[has_e]
+        else:
+            e_rows = drop[:0]
+        Md = sp.vstack([self.Gd[kept], S, sp.csr_matrix((e_rows.size, self.md))], format="csr")
+        Me = np.concatenate([self.Ge[kept], np.zeros((n_split, self.ns)), self.Ge[e_rows]])
+        pos = np.empty(self.N, dtype=np.int64)
+        pos[drop] = np.arange(drop.size)
+        out.kept = keep
+        out._rows = np.concatenate([kept, drop[split_of], e_rows])
+        out._mult = np.concatenate([np.ones(kept.size), mult[split_of], mult[pos[e_rows]]])
+        out._build(Md, Md.T.tocsr(), Me, threads)
+        return out
+
+    def _build(self, Gd, GdT, Ge, threads):
+        """Pattern, maps and analysed factor of ``[Gd Ge]ᵀ W [Gd Ge]``, whose rows are the contacts' (or, for a
+        reduced matrix, those of the kept contacts and the parts of the dropped ones)."""
+        N = Gd.shape[0]
+        md, ns, m = self.md, self.ns, self.m
+        self._MdT, self._Me = GdT, Ge
         # pattern of K and the map D -> K.data, from the pairs of entries of each row of G_d
         cnt = np.diff(Gd.indptr)
         row_e = np.repeat(np.arange(N), cnt)
@@ -254,12 +339,14 @@ class NormalEquations:
 
     def assemble(self, D) -> np.ndarray:
         """The upper triangle's values (in the order of ``self.upper``) of ``Gᵀ D G`` for contact weights D (N,)."""
+        if self._rows is not None:
+            D = D[self._rows] * self._mult
         data = np.empty(self.upper.nnz)
         data[self._disc_pos] = self.P @ D
         if self.ns:
-            DGe = D[:, None] * self.Ge
-            data[self._b_pos] = (self.GdT @ DGe).ravel()
-            data[self._c_pos] = (self.Ge.T @ DGe)[self._c_index]
+            DGe = D[:, None] * self._Me
+            data[self._b_pos] = (self._MdT @ DGe).ravel()
+            data[self._c_pos] = (self._Me.T @ DGe)[self._c_index]
         return data
 
     def assemble_factor(self, D, regularization: float) -> None:
@@ -280,8 +367,17 @@ class NormalEquations:
 
         The residual ``rhs − Gᵀ D G dU`` of this equation is exactly the primal residual that the
         step leaves behind (Gᵀ df − r_p), so refinement stops once it is below ``atol`` (absolute,
-        scaled force units) or below 1e-15 of ``rhs``, whichever is larger."""
+        scaled force units) or below 1e-15 of ``rhs``, whichever is larger.
+
+        On a reduced matrix (:meth:`reduced`) the refinement is by conjugate gradients preconditioned by it, at
+        most ``REDUCED_CG_ITERATIONS`` of them when ``refine`` is nonzero, none otherwise: the stationary
+        iteration stalls there (measured: the primal residual of a 10⁶-disc cell rose from 5e-8 to 1e-5 with
+        the first reduced matrix, and the iteration took 49 iterations instead of 40)."""
         dU = self.solve_regularised(rhs)
+        if self._rows is not None:
+            if not refine:
+                return dU
+            return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, max(1e-15 * float(np.abs(rhs).max()), atol))
         if refine:
             scale = max(float(np.abs(rhs).max()), 1e-300)
             stop = max(1e-15 * scale, atol)
@@ -294,6 +390,29 @@ class NormalEquations:
                 last = err
                 dU = dU + self.solve_regularised(res)
         return dU
+
+    def _pcg(self, D, rhs, x, iterations, stop):
+        """Conjugate gradients on ``(Gᵀ D G) x = rhs`` from x, preconditioned by this (reduced) matrix's factor."""
+        r = rhs - self.GT(D * self.G(x))
+        if float(np.abs(r).max()) <= stop:
+            return x
+        z = self.solve_regularised(r)
+        d = z
+        rz = float(r @ z)
+        for _ in range(iterations):
+            Kd = self.GT(D * self.G(d))
+            dKd = float(d @ Kd)
+            if not dKd > 0.0:
+                break
+            a = rz / dKd
+            x = x + a * d
+            r = r - a * Kd
+            if float(np.abs(r).max()) <= stop:
+                break
+            z = self.solve_regularised(r)
+            rz, rz_old = float(r @ z), rz
+            d = z + (rz / rz_old) * d
+        return x
 
     def G(self, U):
         """G U (N,)."""
@@ -378,7 +497,8 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     Returns
     -------
     Solution with method "ipm"; ``iterations`` counts interior-point iterations, ``trajectory``
-    holds per iteration μ, the primal and dual residuals and the number of undecided contacts.
+    holds per iteration μ, the primal and dual residuals, the number of undecided contacts, the step
+    length and ("kept") the fraction of contacts whose rows the normal matrix held exactly.
     """
     t0 = time.perf_counter()
     if not (isinstance(max_iter, (int, np.integer)) and max_iter >= 1):
@@ -432,7 +552,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     shift = 0.5 * float(f @ s)
     f += shift / s.sum()
     s += shift / f.sum()
-    traj = {"mu": [], "primal": [], "dual": [], "undecided": [], "step": []}
+    traj = {"mu": [], "primal": [], "dual": [], "undecided": [], "step": [], "kept": []}
     bar = _progress_bar(progress, max_iter, f"ipm {problem.sample.label}")
     it = 0
 
@@ -483,6 +603,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             if exact_or_hold(sol_a):
                 return sol_a
         return None
+    mat = ne  # the normal matrix factorised: ne's, or a reduced one (REDUCE_MIN_UNKNOWNS)
+    reduce_on = ne.m >= REDUCE_MIN_UNKNOWNS
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
     p_scale = np.ones(ne.m)
     if ne.ns:
@@ -493,6 +615,23 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 break  # iterating on past a failed set rarely helps (the primal residual has stalled)
             it += 1
             t_it = time.perf_counter()
+            if reduce_on:
+                open_ = f < REDUCE_OPEN * s
+                if mat.kept is None:
+                    rebuild = open_.mean() >= REDUCE_MIN_DROP
+                else:
+                    rebuild = (open_.mean() - 1.0 + mat.kept.mean() >= REDUCE_MIN_DROP
+                               or bool(np.any(~mat.kept & (f > REDUCE_READMIT * s))))
+                if rebuild:
+                    if mat is not ne:
+                        mat.free()  # before the new analysis: at 10⁶ discs each factor holds gigabytes
+                    mat = ne
+                    try:
+                        mat = ne.reduced(~open_, getattr(ne.factor, "threads", None))
+                    except (PardisoError, RuntimeError) as exc:  # the whole matrix still serves
+                        reduce_on = False
+                        warnings.warn(f"interior point: no reduced normal matrix at iteration {it} ({exc}); "
+                                      "the whole one is used", RuntimeWarning, stacklevel=2)
             mu = float(f @ s) / N
             r_p = F - ne.GT(f)
             r_d = h0 - ne.G(U) - s
@@ -501,7 +640,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             factored = False
             for boost in (1.0, 1e2, 1e4):  # a pivot lost to rounding: retry with a larger regularisation
                 try:
-                    ne.assemble_factor(D, max(reg, 1e-16) * boost)
+                    mat.assemble_factor(D, max(reg, 1e-16) * boost)
                     factored = True
                     break
                 except (PardisoError, np.linalg.LinAlgError, RuntimeError) as exc:
@@ -509,14 +648,15 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             if not factored:
                 break
 
-            # the primal error a direction may leave behind: well below the current primal residual
-            atol = 0.0
+            # the primal error a direction may leave behind: none on the whole matrix (refinement to rounding); on a
+            # reduced one, whose conjugate gradients would otherwise run to their cap, a fraction of μ
+            atol = 0.0 if mat.kept is None else REDUCED_CG_TOL * mu
 
             def direction(r_c, refine, residuals=True):
                 rp, rd = (r_p, r_d) if residuals else (0.0, 0.0)
                 w = (r_c - f * rd) / s_prox
                 rhs = rp - ne.GT(w)
-                dU = ne.solve(D, rhs, refine, atol)
+                dU = mat.solve(D, rhs, refine, atol)
                 GdU = ne.G(dU)
                 df = w + D * GdU
                 ds = rd - GdU + prox * df
@@ -555,7 +695,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             prim = float(np.max(np.abs(F - ne.GT(f)) / p_scale))
             dual = float(np.abs(h0 - ne.G(U) - s).max())
             for key, val in (("mu", float(f @ s) / N), ("primal", prim), ("dual", dual),
-                             ("undecided", undecided), ("step", min(ap, ad))):
+                             ("undecided", undecided), ("step", min(ap, ad)),
+                             ("kept", 1.0 if mat.kept is None else float(mat.kept.mean()))):
                 traj[key].append(val)
             it_seconds.append(time.perf_counter() - t_it)
             if bar is not None:
@@ -650,6 +791,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     finally:
         if bar is not None:
             bar.close()
+        if mat is not ne:
+            mat.free()
     cand = f / s > 1.0
     out = finish(problem, np.where(cand, f, 0.0) * fs, U * hs, "ipm", t0, it, _version(ne.backend), tol,
                  f"interior point stopped after {it} iterations ({last_msg})", trajectory=_traj_arrays(traj))
