@@ -121,7 +121,7 @@ def _disc_block_matrix(p, D, keep):
     rows, cols, vals, weights = [], [], [], []
     for l in np.nonzero(~keep)[0]:
         idx, val = G.indices[G.indptr[l]:G.indptr[l + 1]], G.data[G.indptr[l]:G.indptr[l + 1]]
-        parts = [g for g in np.unique(groups[idx[val != 0]])]
+        parts = np.unique(groups[idx[val != 0]])
         for g in parts:
             sel = (groups[idx] == g) & (val != 0)
             rows += [len(weights)] * int(sel.sum())
