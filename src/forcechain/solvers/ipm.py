@@ -273,19 +273,14 @@ class NormalEquations:
         split_of = ukey % max(drop.size, 1)  # the dropped contact of each split row
         S = sp.csr_matrix((Gx.data, (split.ravel(), Gx.col)), shape=(n_split, self.md))
         mult = np.bincount(split_of, minlength=drop.size).astype(np.float64)
-        if self.ns:
-            has_e = np.any(self.Ge[drop] != 0.0, axis=1)
-            mult += has_e
-            e_rows = drop[has_e]
-        else:
-            e_rows = drop[:0]
+        has_e = np.any(self.Ge[drop] != 0.0, axis=1)  # all False without strain columns
+        mult += has_e
+        e_rows = drop[has_e]
         Md = sp.vstack([self.Gd[kept], S, sp.csr_matrix((e_rows.size, self.md))], format="csr")
         Me = np.concatenate([self.Ge[kept], np.zeros((n_split, self.ns)), self.Ge[e_rows]])
-        pos = np.empty(self.N, dtype=np.int64)
-        pos[drop] = np.arange(drop.size)
         out.kept = keep
         out._rows = np.concatenate([kept, drop[split_of], e_rows])
-        out._mult = np.concatenate([np.ones(kept.size), mult[split_of], mult[pos[e_rows]]])
+        out._mult = np.concatenate([np.ones(kept.size), mult[split_of], mult[has_e]])
         out._build(Md, Md.T.tocsr(), Me, threads)
         return out
 
@@ -374,21 +369,19 @@ class NormalEquations:
         iteration stalls there (measured: the primal residual of a 10⁶-disc cell rose from 5e-8 to 1e-5 with
         the first reduced matrix, and the iteration took 49 iterations instead of 40)."""
         dU = self.solve_regularised(rhs)
+        if not refine:
+            return dU
+        stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
         if self._rows is not None:
-            if not refine:
-                return dU
-            return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, max(1e-15 * float(np.abs(rhs).max()), atol))
-        if refine:
-            scale = max(float(np.abs(rhs).max()), 1e-300)
-            stop = max(1e-15 * scale, atol)
-            last = np.inf
-            for _ in range(refine):
-                res = rhs - self.GT(D * self.G(dU))
-                err = float(np.abs(res).max())
-                if err <= stop or err > 0.5 * last:  # converged, or refinement no longer pays
-                    break
-                last = err
-                dU = dU + self.solve_regularised(res)
+            return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop)
+        last = np.inf
+        for _ in range(refine):
+            res = rhs - self.GT(D * self.G(dU))
+            err = float(np.abs(res).max())
+            if err <= stop or err > 0.5 * last:  # converged, or refinement no longer pays
+                break
+            last = err
+            dU = dU + self.solve_regularised(res)
         return dU
 
     def _pcg(self, D, rhs, x, iterations, stop):
