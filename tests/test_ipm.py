@@ -112,7 +112,7 @@ def test_normal_equations_identity(bc, make, backend):
 
 def _disc_block_matrix(p, D, keep):
     """M of :meth:`NormalEquations.reduced`, built contact by contact: G_Kᵀ D G_K, plus for each dropped contact l
-    touching c groups (each disc, the strain) c D_l g_gᵀ g_g for each of its parts g_g (dense, n_dof × n_dof)."""
+    touching c parts (each disc, the strain) c D_l g_pᵀ g_p for each of its parts g_p (dense, n_dof × n_dof)."""
     G = p.G.tocsr()
     groups = np.full(p.n_dof, -1)
     for disc, cols in enumerate(p.disc_dof):
@@ -152,6 +152,10 @@ def test_a_reduced_normal_matrix_replaces_the_dropped_rows_by_their_disc_blocks(
         K = (p.G.T @ sp.diags(D) @ p.G).toarray()
         assert np.linalg.eigvalsh(M - K).min() >= -1e-10 * np.abs(K).max()
         assert red.upper.nnz < ne.upper.nnz
+        pattern = lambda A: sp.csr_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=A.shape).toarray() > 0
+        assert not np.any(pattern(red.upper) & ~pattern(ne.upper))  # a sub-pattern of the whole matrix's
+        with pytest.raises(ValueError, match="of the whole normal matrix"):
+            red.reduced(keep)
         red.assemble_factor(D, 1e-14)
         rhs = rng.standard_normal(p.n_dof)
         np.testing.assert_allclose(M @ red.solve_regularised(rhs), rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())

@@ -245,51 +245,12 @@ class NormalEquations:
         self.Gd = Gd
         self.GdT = Gd.T.tocsr()
         self.Ge = G[:, md:].toarray() if ns else np.zeros((N, 0))
-        # the disc of each disc unknown (the groups a dropped contact's row is split into, :meth:`reduced`)
+        # the disc of each disc unknown (the parts a dropped contact's row is split into, :meth:`reduced`)
         free = problem.disc_dof >= 0
         self._dof_disc = np.empty(md, dtype=np.int64)
         self._dof_disc[problem.disc_dof[free]] = np.nonzero(free)[0]
         self.kept = None  # the contacts whose rows the matrix holds exactly (None: all, see :meth:`reduced`)
-        self._rows = self._mult = None
-        self._build(Gd, self.GdT, self.Ge, threads)
-
-    def reduced(self, keep, threads: int | None = None) -> "NormalEquations":
-        """The same operators (``G``, ``Gᵀ``), a sparser matrix: the rows of the contacts outside ``keep`` (N,
-        bool) are replaced by their disc blocks alone (see :data:`REDUCE_MIN_UNKNOWNS`). A contact l touching c
-        groups (each disc, and the strain if its row has strain entries) adds ``c D_l g_gᵀ g_g`` for each of its
-        parts g_g instead of ``D_l gᵀ g``: that is ⪰ the exact term (Cauchy–Schwarz), so the matrix M ⪰ Gᵀ D G,
-        equal to it but for those contacts, and M is a sound preconditioner for the conjugate gradients of
-        :meth:`solve`. The new pattern is analysed again; call :meth:`free` on the result."""
-        keep = np.asarray(keep, dtype=bool)
-        out = object.__new__(NormalEquations)
-        out.__dict__.update({k: getattr(self, k) for k in ("N", "m", "md", "ns", "backend", "Gd", "GdT", "Ge",
-                                                           "_dof_disc")})
-        kept = np.nonzero(keep)[0]
-        drop = np.nonzero(~keep)[0]
-        Gx = self.Gd[drop].tocoo()
-        group = drop.size * self._dof_disc[Gx.col] + Gx.row  # one row per (dropped contact, disc)
-        ukey, split = np.unique(group, return_inverse=True)
-        n_split = ukey.size
-        split_of = ukey % max(drop.size, 1)  # the dropped contact of each split row
-        S = sp.csr_matrix((Gx.data, (split.ravel(), Gx.col)), shape=(n_split, self.md))
-        mult = np.bincount(split_of, minlength=drop.size).astype(np.float64)
-        has_e = np.any(self.Ge[drop] != 0.0, axis=1)  # all False without strain columns
-        mult += has_e
-        e_rows = drop[has_e]
-        Md = sp.vstack([self.Gd[kept], S, sp.csr_matrix((e_rows.size, self.md))], format="csr")
-        Me = np.concatenate([self.Ge[kept], np.zeros((n_split, self.ns)), self.Ge[e_rows]])
-        out.kept = keep
-        out._rows = np.concatenate([kept, drop[split_of], e_rows])
-        out._mult = np.concatenate([np.ones(kept.size), mult[split_of], mult[has_e]])
-        out._build(Md, Md.T.tocsr(), Me, threads)
-        return out
-
-    def _build(self, Gd, GdT, Ge, threads):
-        """Pattern, maps and analysed factor of ``[Gd Ge]ᵀ W [Gd Ge]``, whose rows are the contacts' (or, for a
-        reduced matrix, those of the kept contacts and the parts of the dropped ones)."""
-        N = Gd.shape[0]
-        md, ns, m = self.md, self.ns, self.m
-        self._MdT, self._Me = GdT, Ge
+        self._wb = self._wc = None  # a reduced matrix's contact weights in B and in the 3 × 3 block (None: 1)
         # pattern of K and the map D -> K.data, from the pairs of entries of each row of G_d
         cnt = np.diff(Gd.indptr)
         row_e = np.repeat(np.arange(N), cnt)
@@ -301,18 +262,69 @@ class NormalEquations:
         up = c1 <= c2
         e1, e2, c1, c2 = e1[up], e2[up], c1[up], c2[up]
         key = c1.astype(np.int64) * md + c2
+        del c1, c2, start, rep
         ukey, pos = np.unique(key, return_inverse=True)
-        rows = ukey // md
-        cols = ukey % md
+        P = sp.csr_matrix((Gd.data[e1] * Gd.data[e2], (pos, row_e[e1])), shape=(ukey.size, N))
+        del e1, e2, key, pos, row_e
+        self._layout(ukey // md, ukey % md, P, threads)
+
+    def reduced(self, keep, threads: int | None = None) -> "NormalEquations":
+        """The same operators (``G``, ``Gᵀ``), a sparser matrix: the rows of the contacts outside ``keep`` (N,
+        bool) are replaced by their disc blocks alone (see :data:`REDUCE_MIN_UNKNOWNS`). A contact l touching c
+        parts (each disc, and the strain if its row has strain entries) adds ``c D_l g_pᵀ g_p`` for each of its
+        parts g_p instead of ``D_l gᵀ g``: that is ⪰ the exact term (Cauchy–Schwarz), so the matrix M ⪰ Gᵀ D G,
+        equal to it but for those contacts, and M is a sound preconditioner for the conjugate gradients of
+        :meth:`solve`. The pattern is that of this matrix less the entries between two discs that only dropped
+        contacts couple (no new pairing of G's entries), analysed again; call :meth:`free` on the result."""
+        if self.kept is not None:
+            raise ValueError("reduced() is taken of the whole normal matrix, not of a reduced one")
+        keep = np.asarray(keep, dtype=bool)
+        out = object.__new__(NormalEquations)
+        out.__dict__.update({k: getattr(self, k) for k in ("N", "m", "md", "ns", "backend", "Gd", "GdT", "Ge",
+                                                           "_dof_disc")})
+        Gd, md = self.Gd, self.md
+        # c: the parts of each contact, its distinct discs (a row's columns are sorted, a disc's dofs adjacent)
+        disc = self._dof_disc[Gd.indices]
+        new_part = np.ones(Gd.nnz, dtype=bool)
+        new_part[1:] = disc[1:] != disc[:-1]
+        new_part[Gd.indptr[:-1][np.diff(Gd.indptr) > 0]] = True
+        c = np.bincount(np.repeat(np.arange(self.N), np.diff(Gd.indptr)), weights=new_part, minlength=self.N)
+        if self.ns:
+            c += np.any(self.Ge != 0.0, axis=1)
+        # the disc pattern's entries (row, col), in the order of P's rows
+        counts = np.diff(self.upper.indptr)[:md] - self.ns
+        rows = np.repeat(np.arange(md), counts)
+        cols = self.upper.indices[self._disc_pos]
+        within = self._dof_disc[rows] == self._dof_disc[cols]  # an entry inside one disc's block
+        P = self.P
+        p_row = np.repeat(np.arange(P.shape[0]), np.diff(P.indptr))
+        held = keep[P.indices]
+        live = held | within[p_row]  # a dropped contact keeps only its terms inside its discs' blocks
+        entry = within | (np.bincount(p_row[held], minlength=P.shape[0]) > 0)
+        index = np.cumsum(entry) - 1
+        scale = np.where(held, 1.0, c[P.indices])
+        P_red = sp.csr_matrix((P.data[live] * scale[live], P.indices[live],
+                               np.concatenate([[0], np.cumsum(np.bincount(index[p_row[live]],
+                                                                          minlength=int(entry.sum())))])),
+                              shape=(int(entry.sum()), self.N))
+        del p_row, held, live, scale, index, within
+        out.kept = keep
+        out._wb = keep.astype(np.float64)  # B: the strain couplings of the kept contacts only
+        out._wc = np.where(keep, 1.0, c)
+        out._layout(rows[entry], cols[entry], P_red, threads)
+        return out
+
+    def _layout(self, rows, cols, P, threads):
+        """The whole upper triangle (disc pattern ``(rows, cols)``, sorted, its values ``P @ D``; each disc row
+        followed by the ns strain columns, then the strain block's rows), its maps and analysed factor."""
+        md, ns, m = self.md, self.ns, self.m
+        self.P = P
         counts = np.bincount(rows, minlength=md)
         indptr = np.zeros(md + 1, dtype=np.int64)
         np.cumsum(counts, out=indptr[1:])
-        self.P = sp.csr_matrix((Gd.data[e1] * Gd.data[e2], (pos, row_e[e1])), shape=(ukey.size, N))
         diag_pos = np.nonzero(rows == cols)[0]
         if diag_pos.size != md:
             raise InputError(f"{md - diag_pos.size} disc degree(s) of freedom touch no contact: the problem is singular")
-        del e1, e2, c1, c2, key, ukey, pos, start, rep, row_e
-        # the whole upper triangle: each disc row followed by the ns strain columns, then the strain block's rows
         full_counts = np.concatenate([counts + ns, np.arange(ns, 0, -1)])
         full_indptr = np.zeros(m + 1, dtype=np.int64)
         np.cumsum(full_counts, out=full_indptr[1:])
@@ -328,20 +340,20 @@ class NormalEquations:
         full_cols[self._c_pos] = md + ju
         self._diag_pos = np.concatenate([self._disc_pos[diag_pos], self._c_pos[iu == ju]])
         self.upper = sp.csr_matrix((np.zeros(full_cols.size), full_cols, full_indptr), shape=(m, m))
-        del rows, cols, k, full_cols, diag_pos
+        del k, full_cols, diag_pos
         self.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads)
         self.n_factorizations = 0
 
     def assemble(self, D) -> np.ndarray:
-        """The upper triangle's values (in the order of ``self.upper``) of ``Gᵀ D G`` for contact weights D (N,)."""
-        if self._rows is not None:
-            D = D[self._rows] * self._mult
+        """The upper triangle's values (in the order of ``self.upper``) of ``Gᵀ D G`` for contact weights D (N,),
+        or of the reduced matrix (:meth:`reduced`)."""
         data = np.empty(self.upper.nnz)
         data[self._disc_pos] = self.P @ D
         if self.ns:
-            DGe = D[:, None] * self._Me
-            data[self._b_pos] = (self._MdT @ DGe).ravel()
-            data[self._c_pos] = (self._Me.T @ DGe)[self._c_index]
+            Db = D if self._wb is None else D * self._wb
+            Dc = D if self._wc is None else D * self._wc
+            data[self._b_pos] = (self.GdT @ (Db[:, None] * self.Ge)).ravel()
+            data[self._c_pos] = (self.Ge.T @ (Dc[:, None] * self.Ge))[self._c_index]
         return data
 
     def assemble_factor(self, D, regularization: float) -> None:
@@ -372,7 +384,7 @@ class NormalEquations:
         if not refine:
             return dU
         stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
-        if self._rows is not None:
+        if self.kept is not None:
             return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop)
         last = np.inf
         for _ in range(refine):
