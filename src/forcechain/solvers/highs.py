@@ -128,30 +128,34 @@ def finish(problem, f0, U0, name, t0, iterations, version, tol, what, trajectory
     fs = problem.force_scale
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
     report = report or (lambda status: None)
+
+    def exact_solution(a, f, U, how):
+        """(Solution or None, certificate) of an exact solve's answer, its closed contacts without force left out."""
+        a, f, k = _without_forceless(problem, a, f)
+        cert = certify(problem, f, U, a, tol, self_stress_free=True)
+        if not cert.ok:
+            return None, cert
+        left = f" ({k} closed contact(s) without force left out)" if k else ""
+        return Solution(problem, f, U, a, name, "optimal", f"{what}; {how}{left}; certified", cert,
+                        time.perf_counter() - t0, iterations, version, trajectory), cert
     with contextlib.nullcontext(exact) if exact is not None else ExactSolver(problem) as exact:
         # the factor of this set serves the mending rounds
         report(f"exact solve on {int(active.sum())} contacts")
         f1, U1, msg = exact(active, U0)
         deadline = None if budget is None else time.perf_counter() + budget
         if f1 is not None:
-            a1, f1c, k = _without_forceless(problem, active, f1)
-            cert = certify(problem, f1c, U1, a1, tol, self_stress_free=True)
-            if cert.ok:
-                left = f" ({k} closed contact(s) without force left out)" if k else ""
-                return Solution(problem, f1c, U1, a1, name, "optimal", f"{what}; {msg}{left}; certified",
-                                cert, time.perf_counter() - t0, iterations, version, trajectory)
+            sol, cert = exact_solution(active, f1, U1, msg)
+            if sol is not None:
+                return sol
             stopped = budget is not None and budget <= 0
             rounds = () if stopped else repair_rounds(problem, active, f1, U1, exact=exact)
             if not stopped:
                 report(f"mending the set (worst residual {cert.worst:.1e})")
             r = 0
             for r, (a2, f2, U2, msg2) in enumerate(rounds, 1):
-                a2, f2, k = _without_forceless(problem, a2, f2)
-                cert2 = certify(problem, f2, U2, a2, tol, self_stress_free=True)
-                if cert2.ok:
-                    left = f" ({k} closed contact(s) without force left out)" if k else ""
-                    return Solution(problem, f2, U2, a2, name, "optimal", f"{what}; {msg2}{left}; certified",
-                                    cert2, time.perf_counter() - t0, iterations, version, trajectory)
+                sol, cert2 = exact_solution(a2, f2, U2, msg2)
+                if sol is not None:
+                    return sol
                 stopped = deadline is not None and time.perf_counter() > deadline
                 if stopped:
                     break
