@@ -87,6 +87,7 @@ iteration ends.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import time
@@ -279,9 +280,7 @@ class NormalEquations:
         if self.kept is not None:
             raise ValueError("reduced() is taken of the whole normal matrix, not of a reduced one")
         keep = np.asarray(keep, dtype=bool)
-        out = object.__new__(NormalEquations)
-        out.__dict__.update({k: getattr(self, k) for k in ("N", "m", "md", "ns", "backend", "Gd", "GdT", "Ge",
-                                                           "_dof_disc")})
+        out = copy.copy(self)  # the operators shared; the matrix's own attributes are set below and by _layout
         Gd, md = self.Gd, self.md
         # c: the parts of each contact, its distinct discs (a row's columns are sorted, a disc's dofs adjacent)
         disc = self._dof_disc[Gd.indices]
