@@ -278,7 +278,8 @@ class NormalEquations:
         :meth:`solve`. The pattern is that of this matrix less the entries between two discs that only dropped
         contacts couple (no new pairing of G's entries), analysed again; call :meth:`free` on the result."""
         if self.kept is not None:
-            raise ValueError("reduced() is taken of the whole normal matrix, not of a reduced one")
+            raise ValueError(f"reduced() is taken of the whole normal matrix, and this one is reduced already "
+                             f"({100 * self.kept.mean():.0f} % of the contacts kept): call it on the matrix it came from")
         keep = np.asarray(keep, dtype=bool)
         out = copy.copy(self)  # the operators shared; the matrix's own attributes are set below and by _layout
         Gd, md = self.Gd, self.md
