@@ -461,6 +461,37 @@ def test_after_a_failed_early_try_the_next_sets_wait_for_the_iteration_to_settle
     assert later and all(b is None for b in later), calls
 
 
+@pytest.mark.parametrize("limit", ["below", "above"])
+def test_a_sample_above_early_max_unknowns_offers_only_settled_sets(highs_solutions, monkeypatch, limit):
+    """With the early thresholds loosened so that every iteration below μ = 1e-6 would offer its set, a sample below
+    EARLY_MAX_UNKNOWNS makes early (quick, budgeted) tries, and one above it (the limit lowered to its size) offers
+    only settled sets, thoroughly; both give HiGHS's answer."""
+    from forcechain.solvers import ipm
+    monkeypatch.setattr(ipm, "EARLY_MU", 1e-6)
+    monkeypatch.setattr(ipm, "EARLY_UNDECIDED", 1.0)
+    monkeypatch.setattr(ipm, "EARLY_UNDECIDED_MAX", 10**9)
+    ref = highs_solutions["periodic-30x30", 2]
+    if limit == "above":
+        monkeypatch.setattr(ipm, "EARLY_MAX_UNKNOWNS", ref.problem.n_dof)
+    real = ipm.finish
+    budgets = []
+
+    def patched(*a, **k):
+        budgets.append(k.get("budget"))
+        return real(*a, **k)
+    monkeypatch.setattr(ipm, "finish", patched)
+    sol = solve_ipm(ref.problem, progress=False)
+    assert sol.success, sol.message
+    _agree(ref, sol)
+    assert budgets
+    if limit == "above":
+        assert all(b is None for b in budgets), budgets
+        traj = sol.trajectory
+        assert traj["undecided"][-1] == 0 or traj["mu"][-1] < 1e-13  # the set was offered once settled
+    else:
+        assert budgets[0] is not None, "no early try below the limit"
+
+
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
 def test_a_quick_exact_solver_gives_up_a_set_with_a_self_stress_after_one_factorisation(highs_solutions,
                                                                                         monkeypatch):

@@ -74,8 +74,8 @@ certificate do not depend on any of this.
 
 Termination. The iteration stops as soon as the active set is clear: every
 contact is decided by ``f_l/s_l`` being far above or below 1 (strict
-complementarity), or μ < ``EARLY_MU`` with few contacts undecided; then the
-exact solve on that set and the certificate are done by
+complementarity), or μ < ``EARLY_MU`` with few contacts undecided (below
+``EARLY_MAX_UNKNOWNS`` unknowns only); then the exact solve on that set and the certificate are done by
 :func:`forcechain.solvers.highs.finish`. A set offered before every contact is
 decided gets a quick try (one choice of J, mending rounds on a budget of a few
 iterations' time, ``EARLY_MENDING_ITERATIONS``), and a thorough one if the
@@ -162,6 +162,15 @@ EARLY_UNDECIDED_MAX = 500
 #: iteration that day), the quick tries of iterations 38 and 39 failed after about 100 s each (one factorisation
 #: each, a lost pivot), and the set of iteration 40, settled, certified.
 EARLY_MENDING_ITERATIONS = 4
+#: No early tries from this many unknowns on: the iteration waits until it has settled. The proximal term
+#: (PROXIMAL) keeps the weak chains that early tries were first made for, and at these sizes a failed try costs
+#: several iterations. Measured with the reduced normal matrices (same code, same day; early tries on / off):
+#: 1000 × 1000, isotropic: 849.5 s (bench_solvers.py) and 851.9 s against 793.5 s, 41 iterations each, the same
+#: exact set; the early set of iteration 39 (368 undecided) failed after 58–61 s in both runs with them. 316 × 316:
+#: isotropic 41.9 s, 28 iterations, against 36.0 s, 30 iterations, the same exact set; σ11/σ22 = 10 (seed 2)
+#: 70.1 s, 53 iterations, a near-optimal set (5.7e-10) against 66.3 s, 55 iterations, the exact one (7.8e-14).
+#: Every sample of the default campaign is below it.
+EARLY_MAX_UNKNOWNS = 100_000
 
 #: Without a kept factor of the failed set (whose Schur complement picks the undecided contacts that close no
 #: self-stress), it is retried widened by all its undecided contacts only when there are at most this many: each
@@ -610,6 +619,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
         return None
     mat = ne  # the normal matrix factorised: ne's, or a reduced one (REDUCE_MIN_UNKNOWNS)
     reduce_on = ne.m >= REDUCE_MIN_UNKNOWNS
+    early_on = ne.m < EARLY_MAX_UNKNOWNS  # sets offered before the iteration has settled (EARLY_MU)
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
     p_scale = np.ones(ne.m)
     if ne.ns:
@@ -714,7 +724,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                     history.append((it, mu_now, now, f.copy(), U.copy()))
                     del history[:-HISTORY_SETS - 1]
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
-            early = (mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
+            early = (early_on and mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
                      and not early_failed)
             settled = undecided == 0 or mu_now < 1e-13 or (stalled and mu_now < 1e-8)
             if settled or early:
