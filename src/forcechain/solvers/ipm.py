@@ -166,7 +166,8 @@ EARLY_MENDING_ITERATIONS = 4
 #: (PROXIMAL) keeps the weak chains that early tries were first made for, and at these sizes a failed try costs
 #: several iterations. Measured with the reduced normal matrices (same code, same day; early tries on / off):
 #: 1000 × 1000, isotropic: 849.5 s (bench_solvers.py) and 851.9 s against 793.5 s, 41 iterations each, the same
-#: exact set; the early set of iteration 39 (368 undecided) failed after 58–61 s in both runs with them. 316 × 316:
+#: exact set (bench_solvers.py an hour later: 748.0 s); the early set of iteration 39 (368 undecided) failed after
+#: 58–61 s in both runs with them. 316 × 316:
 #: isotropic 41.9 s, 28 iterations, against 36.0 s, 30 iterations, the same exact set; σ11/σ22 = 10 (seed 2)
 #: 70.1 s, 53 iterations, a near-optimal set (5.7e-10) against 66.3 s, 55 iterations, the exact one (7.8e-14).
 #: Every sample of the default campaign is below it.
