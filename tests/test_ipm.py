@@ -434,24 +434,28 @@ def test_a_solution_certified_only_from_the_iterate_is_held_while_an_exact_one_m
         assert sol.iterations == calls[0]
 
 
+def _offer_every_set_early(monkeypatch):
+    """Early thresholds loosened so that every iteration below μ = 1e-6 offers its set (as an early try)."""
+    monkeypatch.setattr(ipm_module, "EARLY_MU", 1e-6)
+    monkeypatch.setattr(ipm_module, "EARLY_UNDECIDED", 1.0)
+    monkeypatch.setattr(ipm_module, "EARLY_UNDECIDED_MAX", 10**9)
+
+
 def test_after_a_failed_early_try_the_next_sets_wait_for_the_iteration_to_settle(highs_solutions, monkeypatch):
     """With the early thresholds loosened so that every iteration below μ = 1e-6 offers its set, the first (early,
     quick) try is made to fail: the sets of the iterations after it reach the exact solve only once the iteration
     has settled, thoroughly (no budget), and the answer is HiGHS's. Before, every unsettled iteration with a new
     set paid for another early try (at 10⁶ discs, one factorisation of about 100 s each)."""
-    from forcechain.solvers import ipm
-    monkeypatch.setattr(ipm, "EARLY_MU", 1e-6)
-    monkeypatch.setattr(ipm, "EARLY_UNDECIDED", 1.0)
-    monkeypatch.setattr(ipm, "EARLY_UNDECIDED_MAX", 10**9)
+    _offer_every_set_early(monkeypatch)
     ref = highs_solutions["periodic-30x30", 2]
-    real = ipm.finish
+    real = ipm_module.finish
     calls = []
 
     def patched(*a, **k):
         calls.append((a[5], k.get("budget")))  # a[5]: the iteration
         sol = real(*a, **k)
         return dataclasses.replace(sol, status="failed") if len(calls) == 1 else sol
-    monkeypatch.setattr(ipm, "finish", patched)
+    monkeypatch.setattr(ipm_module, "finish", patched)
     sol = solve_ipm(ref.problem, progress=False)
     assert sol.success, sol.message
     _agree(ref, sol)
@@ -466,20 +470,17 @@ def test_a_sample_above_early_max_unknowns_offers_only_settled_sets(highs_soluti
     """With the early thresholds loosened so that every iteration below μ = 1e-6 would offer its set, a sample below
     EARLY_MAX_UNKNOWNS makes early (quick, budgeted) tries, and one above it (the limit lowered to its size) offers
     only settled sets, thoroughly; both give HiGHS's answer."""
-    from forcechain.solvers import ipm
-    monkeypatch.setattr(ipm, "EARLY_MU", 1e-6)
-    monkeypatch.setattr(ipm, "EARLY_UNDECIDED", 1.0)
-    monkeypatch.setattr(ipm, "EARLY_UNDECIDED_MAX", 10**9)
+    _offer_every_set_early(monkeypatch)
     ref = highs_solutions["periodic-30x30", 2]
     if limit == "above":
-        monkeypatch.setattr(ipm, "EARLY_MAX_UNKNOWNS", ref.problem.n_dof)
-    real = ipm.finish
+        monkeypatch.setattr(ipm_module, "EARLY_MAX_UNKNOWNS", ref.problem.n_dof)
+    real = ipm_module.finish
     budgets = []
 
     def patched(*a, **k):
         budgets.append(k.get("budget"))
         return real(*a, **k)
-    monkeypatch.setattr(ipm, "finish", patched)
+    monkeypatch.setattr(ipm_module, "finish", patched)
     sol = solve_ipm(ref.problem, progress=False)
     assert sol.success, sol.message
     _agree(ref, sol)
@@ -782,14 +783,13 @@ def test_paper_scale_cell_agrees_with_highs():
 def test_a_cell_above_the_reduction_size_finds_the_set_of_the_whole_normal_matrix(stress, monkeypatch):
     """250 × 250 (1.25e5 unknowns, above REDUCE_MIN_UNKNOWNS): the interior point on reduced normal matrices and on
     the whole one find the same exactly certified set and forces (HiGHS would take too long here)."""
-    from forcechain.solvers import ipm
-    assert 2 * 250 * 250 >= ipm.REDUCE_MIN_UNKNOWNS
+    assert 2 * 250 * 250 >= ipm_module.REDUCE_MIN_UNKNOWNS
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p = fc.assemble(fc.periodic_cell(250, 250, seed=3), "periodic", stress)
     red = solve_ipm(p, progress=False).raise_for_status()
     assert red.trajectory["kept"].min() < 0.6
-    monkeypatch.setattr(ipm, "REDUCE_MIN_UNKNOWNS", 10**12)
+    monkeypatch.setattr(ipm_module, "REDUCE_MIN_UNKNOWNS", 10**12)
     whole = solve_ipm(p, progress=False).raise_for_status()
     assert whole.trajectory["kept"].min() == 1.0
     for sol in (red, whole):

@@ -75,8 +75,8 @@ certificate do not depend on any of this.
 Termination. The iteration stops as soon as the active set is clear: every
 contact is decided by ``f_l/s_l`` being far above or below 1 (strict
 complementarity), or μ < ``EARLY_MU`` with few contacts undecided (below
-``EARLY_MAX_UNKNOWNS`` unknowns only); then the exact solve on that set and the certificate are done by
-:func:`forcechain.solvers.highs.finish`. A set offered before every contact is
+``EARLY_MAX_UNKNOWNS`` unknowns only); then the exact solve on that set and the
+certificate are done by :func:`forcechain.solvers.highs.finish`. A set offered before every contact is
 decided gets a quick try (one choice of J, mending rounds on a budget of a few
 iterations' time, ``EARLY_MENDING_ITERATIONS``), and a thorough one if the
 iteration settles on it. If the certificate fails, the set widened by its
@@ -167,9 +167,9 @@ EARLY_MENDING_ITERATIONS = 4
 #: several iterations. Measured with the reduced normal matrices (same code, same day; early tries on / off):
 #: 1000 × 1000, isotropic: 849.5 s (bench_solvers.py) and 851.9 s against 793.5 s, 41 iterations each, the same
 #: exact set (bench_solvers.py an hour later: 748.0 s); the early set of iteration 39 (368 undecided) failed after
-#: 58–61 s in both runs with them. 316 × 316:
-#: isotropic 41.9 s, 28 iterations, against 36.0 s, 30 iterations, the same exact set; σ11/σ22 = 10 (seed 2)
-#: 70.1 s, 53 iterations, a near-optimal set (5.7e-10) against 66.3 s, 55 iterations, the exact one (7.8e-14).
+#: 58–61 s in both runs with them. 316 × 316: isotropic 41.9 s, 28 iterations, against 36.0 s, 30 iterations, the
+#: same exact set; σ11/σ22 = 10 (seed 2) 70.1 s, 53 iterations, a near-optimal set (5.7e-10) against 66.3 s,
+#: 55 iterations, the exact one (7.8e-14).
 #: Every sample of the default campaign is below it.
 EARLY_MAX_UNKNOWNS = 100_000
 
@@ -185,7 +185,8 @@ WIDEN_MAX_UNDECIDED = 32
 #: more have opened or a dropped one has closed up to f/s > REDUCE_READMIT. Measured (periodic cells, isotropic load,
 #: same runs, a noisy machine): 112 × 112 (2.5e4 unknowns, REDUCE_OPEN 1e-3) 3.4–3.5 s against 3.2–3.5 s, one more
 #: iteration; 316 × 316 60–62 s against 76 s, the same set; 1000 × 1000: factorisations of 21–25, 11–13 and 7–9 s
-#: with 85, 67 and 52 % of the contacts kept, against 28–32 s for the whole matrix; each new analysis 28–36 s.
+#: with 85, 67 and 52 % of the contacts kept, against 28–32 s for the whole matrix; each new analysis 28–36 s
+#: (13–17 s on a faster machine since the pattern is taken from the whole one's).
 REDUCE_MIN_UNKNOWNS = 100_000
 REDUCE_MIN_DROP = 0.15
 #: ... open: f/s below this (scaled). Measured at 316 × 316: at 1e-2 the first reduction comes four iterations earlier
@@ -261,7 +262,7 @@ class NormalEquations:
         self._dof_disc = np.empty(md, dtype=np.int64)
         self._dof_disc[problem.disc_dof[free]] = np.nonzero(free)[0]
         self.kept = None  # the contacts whose rows the matrix holds exactly (None: all, see :meth:`reduced`)
-        self._wb = self._wc = None  # a reduced matrix's contact weights in B and in the 3 × 3 block (None: 1)
+        self._wc = None  # a reduced matrix's contact weights in the 3 × 3 strain block (None: 1)
         # pattern of K and the map D -> K.data, from the pairs of entries of each row of G_d
         cnt = np.diff(Gd.indptr)
         row_e = np.repeat(np.arange(N), cnt)
@@ -311,15 +312,13 @@ class NormalEquations:
         held = keep[P.indices]
         live = held | within[p_row]  # a dropped contact keeps only its terms inside its discs' blocks
         entry = within | (np.bincount(p_row[held], minlength=P.shape[0]) > 0)
+        n_red = int(entry.sum())
         index = np.cumsum(entry) - 1
         scale = np.where(held, 1.0, c[P.indices])
-        P_red = sp.csr_matrix((P.data[live] * scale[live], P.indices[live],
-                               np.concatenate([[0], np.cumsum(np.bincount(index[p_row[live]],
-                                                                          minlength=int(entry.sum())))])),
-                              shape=(int(entry.sum()), self.N))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(index[p_row[live]], minlength=n_red))])
+        P_red = sp.csr_matrix((P.data[live] * scale[live], P.indices[live], indptr), shape=(n_red, self.N))
         del p_row, held, live, scale, index, within
-        out.kept = keep
-        out._wb = keep.astype(np.float64)  # B: the strain couplings of the kept contacts only
+        out.kept = keep  # B holds the strain couplings of these contacts only (assemble)
         out._wc = np.where(keep, 1.0, c)
         out._layout(rows[entry], cols[entry], P_red, threads)
         return out
@@ -360,7 +359,7 @@ class NormalEquations:
         data = np.empty(self.upper.nnz)
         data[self._disc_pos] = self.P @ D
         if self.ns:
-            Db = D if self._wb is None else D * self._wb
+            Db = D if self.kept is None else np.where(self.kept, D, 0.0)
             Dc = D if self._wc is None else D * self._wc
             data[self._b_pos] = (self.GdT @ (Db[:, None] * self.Ge)).ravel()
             data[self._c_pos] = (self.Ge.T @ (Dc[:, None] * self.Ge))[self._c_index]
