@@ -110,6 +110,26 @@ def test_normal_equations_identity(bc, make, backend):
         ne.free()
 
 
+def test_max_step_is_the_distance_to_the_boundary():
+    """_max_step(x, dx) is min over dx < 0 of −x/dx (inf if dx ≥ 0), for interior x and, through its fallback,
+    for an x with zeros; x + α dx then has a zero and no negative entry."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(1e-6, 2.0, 1000)
+    dx = rng.standard_normal(1000)
+    neg = dx < 0
+    alpha = ipm_module._max_step(x, dx)
+    assert alpha == pytest.approx(float(np.min(-x[neg] / dx[neg])), rel=1e-15)
+    after = x + alpha * dx
+    assert after.min() >= -1e-15 and np.abs(after).min() <= 1e-15 * np.abs(x).max()
+    assert ipm_module._max_step(x, np.abs(dx)) == np.inf
+    assert ipm_module._max_step(x, np.zeros_like(x)) == np.inf
+    x0, dx0 = x.copy(), dx.copy()
+    x0[:3], dx0[:3] = 0.0, (0.0, 1.0, 0.0)  # 0/0 entries: the masked form
+    assert ipm_module._max_step(x0, dx0) == pytest.approx(float(np.min(-x0[dx0 < 0] / dx0[dx0 < 0])), rel=1e-15)
+    dx0[1] = -1.0  # a zero entry that decreases: no step at all
+    assert ipm_module._max_step(x0, dx0) == 0.0
+
+
 def _disc_block_matrix(p, D, keep):
     """M of :meth:`NormalEquations.reduced`, built contact by contact: G_Kᵀ D G_K, plus for each dropped contact l
     touching c parts (each disc, the strain) c D_l g_pᵀ g_p for each of its parts g_p (dense, n_dof × n_dof)."""
@@ -193,6 +213,71 @@ def test_an_interior_point_on_reduced_normal_matrices_agrees_with_highs(highs_so
     if readmit == "every-iteration":
         assert np.count_nonzero(np.diff(kept)) >= 0.5 * np.count_nonzero(kept < 1.0)
     _agree(ref, sol)
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+@pytest.mark.parametrize("switch", ["after-reduction", "at-once"])
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_an_interior_point_on_a_single_precision_whole_matrix_agrees_with_highs(highs_solutions, cid, switch,
+                                                                                monkeypatch):
+    """With the whole normal matrix factorised in single precision (its solves refined by conjugate gradients) up to
+    the first reduced matrix, the interior point finds HiGHS's active set and forces; with SINGLE_MU above every μ,
+    the whole matrix is analysed again in double precision at the first iteration, and no single factor is used."""
+    monkeypatch.setattr(ipm_module, "REDUCE_MIN_UNKNOWNS", 0)
+    monkeypatch.setattr(ipm_module, "SINGLE_MIN_UNKNOWNS", 0)
+    if switch == "at-once":
+        monkeypatch.setattr(ipm_module, "SINGLE_MU", np.inf)
+    precisions, doubles = [], []
+    real_factor, real_double = finalize.PardisoFactor.factor, NormalEquations.double
+
+    def factor(self, data=None):
+        if self.mtype == 2:
+            precisions.append(self.single)
+        return real_factor(self, data)
+
+    def double(self, threads=None):
+        doubles.append(self.single)
+        return real_double(self, threads)
+    monkeypatch.setattr(finalize.PardisoFactor, "factor", factor)
+    monkeypatch.setattr(NormalEquations, "double", double)
+    ref = highs_solutions[cid, 2]
+    sol = solve_ipm(ref.problem, progress=False)
+    assert sol.success, sol.message
+    assert sol.certificate.isostaticity.self_stress_free is True
+    _agree(ref, sol)
+    kept = sol.trajectory["kept"]
+    if switch == "at-once":
+        assert doubles == [True] and not any(precisions)
+    else:
+        singles = int(np.sum(precisions[:np.argmax(kept < 1.0)]))
+        assert precisions[0] and singles == np.argmax(kept < 1.0) >= 1  # single until the first reduction
+        assert not any(precisions[singles:]) and doubles == []
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+def test_a_single_precision_pardiso_factor_is_a_preconditioner_of_float32_accuracy():
+    """PARDISO in single precision (iparm[27] = 1) solves an SPD matrix to about float32's accuracy and returns
+    float64; refinement against the double matrix then reaches double accuracy. Indefinite matrices are refused."""
+    k = 60
+    L = sp.diags([2.0 * np.ones(k), -np.ones(k - 1), -np.ones(k - 1)], [0, 1, -1])
+    A = (sp.kronsum(L, L) + 0.05 * sp.eye(k * k)).tocsr()
+    upper = sp.triu(A, format="csr")
+    upper.sort_indices()
+    b = np.random.default_rng(0).standard_normal(k * k)
+    fac = finalize.PardisoFactor(upper, mtype=2, threads=1, single=True).factor()
+    try:
+        assert fac.iparm[27] == 1 and fac.data.dtype == np.float32
+        x = fac.solve(b)
+        assert x.dtype == np.float64
+        err = np.abs(A @ x - b).max() / np.abs(b).max()
+        assert 1e-9 < err < 1e-4  # float32's rounding, not float64's
+        for _ in range(3):
+            x = x + fac.solve(b - A @ x)
+        assert np.abs(A @ x - b).max() < 1e-12 * np.abs(b).max()
+    finally:
+        fac.free()
+    with pytest.raises(ValueError, match="single precision is for SPD matrices"):
+        finalize.PardisoFactor(upper, mtype=-2, single=True)
 
 
 @pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
@@ -488,7 +573,8 @@ def test_a_sample_above_early_max_unknowns_offers_only_settled_sets(highs_soluti
     if limit == "above":
         assert all(b is None for b in budgets), budgets
         traj = sol.trajectory
-        assert traj["undecided"][-1] == 0 or traj["mu"][-1] < 1e-13  # the set was offered once settled
+        # the set was offered once settled, by the threshold of large samples
+        assert traj["undecided"][-1] == 0 or traj["mu"][-1] < ipm_module.LARGE_SETTLE_MU
     else:
         assert budgets[0] is not None, "no early try below the limit"
 
@@ -882,16 +968,19 @@ def test_other_processes_running_threads_are_counted_without_this_ones():
 
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
-@pytest.mark.parametrize("n,mtype,two_level", [(finalize.TWO_LEVEL_MIN_UNKNOWNS - 1, 2, False),
-                                               (finalize.TWO_LEVEL_MIN_UNKNOWNS, 2, True),
-                                               (finalize.TWO_LEVEL_MIN_UNKNOWNS, -2, False)])
-def test_pardiso_two_level_factorisation_only_where_it_pays(n, mtype, two_level):
+@pytest.mark.parametrize("n,mtype,order,two_level", [(finalize.TWO_LEVEL_MIN_UNKNOWNS - 1, 2, False, False),
+                                                     (finalize.TWO_LEVEL_MIN_UNKNOWNS, 2, False, True),
+                                                     (finalize.TWO_LEVEL_MIN_UNKNOWNS, 2, True, False),
+                                                     (finalize.TWO_LEVEL_MIN_UNKNOWNS, -2, False, False)])
+def test_pardiso_two_level_factorisation_only_where_it_pays(n, mtype, order, two_level):
     """The improved two-level factorisation is asked for on SPD matrices from TWO_LEVEL_MIN_UNKNOWNS on (below it
-    PARDISO is 3–5× slower with it), never on indefinite ones, and the factor solves either way."""
+    PARDISO is 3–5× slower with it), never on indefinite ones nor with the caller's elimination order (with which
+    it solves wrongly), and the factor solves in every case."""
     main = 4.0 + np.arange(n) % 3
     A = sp.diags([main, -np.ones(n - 1)], [0, 1], format="csr")  # upper triangle of a tridiagonal SPD matrix
     A.sort_indices()
-    fac = finalize.PardisoFactor(A, mtype=mtype, threads=1)
+    perm = np.random.default_rng(2).permutation(n) if order else None
+    fac = finalize.PardisoFactor(A, mtype=mtype, threads=1, perm=perm)
     try:
         assert bool(fac.iparm[23] == 10) == two_level
         b = np.random.default_rng(0).standard_normal(n)
@@ -900,6 +989,27 @@ def test_pardiso_two_level_factorisation_only_where_it_pays(n, mtype, two_level)
         np.testing.assert_allclose(full @ x, b, atol=1e-12 * np.abs(b).max())
     finally:
         fac.free()
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+def test_a_pardiso_factor_still_held_at_interpreter_exit_is_not_released_through_mkl(monkeypatch):
+    """A factor nobody freed is left to the process's exit: its __del__ calls into MKL only while the interpreter
+    runs (at exit the ctypes call could no longer import what it needs and printed "Exception ignored ...
+    sys.meta_path is None"); otherwise __del__ releases it."""
+    import sys
+    fac = finalize.PardisoFactor(sp.identity(50, format="csr"), mtype=2, threads=1).factor()
+    calls = []
+    monkeypatch.setattr(fac, "_call", lambda *a: calls.append(a[0]))
+    monkeypatch.setattr(sys, "is_finalizing", lambda: True)
+    fac.__del__()
+    assert calls == []
+    monkeypatch.setattr(sys, "is_finalizing", lambda: False)
+    fac.__del__()
+    assert calls == [-1]
+    assert not fac._alive
+    monkeypatch.undo()
+    fac._alive = True
+    fac.free()  # the real release
 
 
 @pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")

@@ -210,12 +210,15 @@ class PardisoFactor:
     mtype : 2 or −2.
     threads : OpenMP threads of every phase (None: :func:`default_threads`, all cores from
         ``PARALLEL_MIN_UNKNOWNS`` unknowns on, below it the cores other processes leave idle).
+    single : factorise and solve in single precision (``iparm[27] = 1``; SPD only, chosen at the analysis).
+        The values are rounded to float32, each solve takes and returns float64. Such a factor is a
+        preconditioner, not a solver: its solves have a relative error of about cond · 6e-8.
     """
 
     name = "pardiso"
 
     def __init__(self, upper: sp.csr_matrix, mtype: int = 2, threads: int | None = None,
-                 perm: np.ndarray | None = None, return_ordering: bool = False):
+                 perm: np.ndarray | None = None, return_ordering: bool = False, single: bool = False):
         lib = _load_mkl()
         if lib is None:
             raise ImportError(f"MKL PARDISO is not available ({_MKL_ERROR})")
@@ -229,9 +232,13 @@ class PardisoFactor:
             threads = default_threads(self.n, lib.MKL_Get_Max_Threads())
         self.threads = max(1, int(threads))
         self.mtype = int(mtype)
+        self.single = bool(single)
+        if self.single and self.mtype != 2:
+            raise ValueError(f"single precision is for SPD matrices (mtype 2), not mtype {self.mtype}")
+        self._dtype = np.float32 if self.single else np.float64
         self.indptr = np.ascontiguousarray(upper.indptr, dtype=np.int32)
         self.indices = np.ascontiguousarray(upper.indices, dtype=np.int32)
-        self.data = np.ascontiguousarray(upper.data, dtype=np.float64)
+        self.data = np.ascontiguousarray(upper.data, dtype=self._dtype)
         self.pt = np.zeros(64, dtype=np.int64)
         ip = np.zeros(64, dtype=np.int32)
         ip[0] = 1           # iparm given
@@ -244,8 +251,13 @@ class PardisoFactor:
             ip[20] = 1      # Bunch–Kaufman 1x1 and 2x2 pivots
         else:
             ip[9] = 13
-            if self.n >= TWO_LEVEL_MIN_UNKNOWNS:
-                ip[23] = 10  # the improved two-level parallel factorisation (see TWO_LEVEL_MIN_UNKNOWNS)
+            if self.n >= TWO_LEVEL_MIN_UNKNOWNS and perm is None:
+                # the improved two-level parallel factorisation (see TWO_LEVEL_MIN_UNKNOWNS). Not with a caller's
+                # order: measured (MKL 2026.2), a tridiagonal or 2-D Laplacian of 10⁴–3·10⁴ unknowns in its own or
+                # a random order then solved with a relative residual of 0.7 to 1e32, 1e-16 without it
+                ip[23] = 10
+        if self.single:
+            ip[27] = 1      # single precision: a, b and x in float32, kept in the handle from the analysis on
         ip[17] = -1         # report nnz(L)
         ip[18] = 0
         ip[34] = 1          # zero-based indices
@@ -261,7 +273,7 @@ class PardisoFactor:
             ip[4] = 2       # return METIS's ordering in self.perm
         self.iparm = ip
         self._alive = True
-        self._call(11, np.zeros(1), np.zeros(1), 1)
+        self._call(11, np.zeros(1, self._dtype), np.zeros(1, self._dtype), 1)
 
     def _call(self, phase, b, x, nrhs):
         err = ctypes.c_int32(0)
@@ -286,17 +298,17 @@ class PardisoFactor:
         """Numerical factorisation (phase 22), with new values ``data`` on the analysed pattern if given."""
         if data is not None:
             self.data[:] = data
-        self._call(22, np.zeros(1), np.zeros(1), 1)
+        self._call(22, np.zeros(1, self._dtype), np.zeros(1, self._dtype), 1)
         return self
 
     def solve(self, b) -> np.ndarray:
         """Solve ``A x = b`` for b of shape (n,) or (n, r)."""
         b = np.asarray(b, dtype=np.float64)
         shape = b.shape
-        bb = np.asfortranarray(b.reshape(self.n, -1))
+        bb = np.asfortranarray(b.reshape(self.n, -1), dtype=self._dtype)
         x = np.zeros_like(bb, order="F")
         self._call(33, bb, x, bb.shape[1])
-        return x.reshape(shape)
+        return x.reshape(shape).astype(np.float64, copy=False)
 
     @property
     def perturbed_pivots(self) -> int:
@@ -320,7 +332,10 @@ class PardisoFactor:
                 pass
 
     def __del__(self):  # pragma: no cover - depends on the garbage collector
-        self.free()
+        # at interpreter exit the process's memory goes anyway, and the ctypes call may no longer import what it
+        # needs (it raised "sys.meta_path is None" for a factor still referenced then)
+        if not sys.is_finalizing():
+            self.free()
 
 
 class SuperLUFactor:
@@ -374,11 +389,13 @@ def resolve_backend(backend: str = "auto") -> str:
     return backend
 
 
-def symmetric_factor(upper: sp.csr_matrix, mtype: int = 2, backend: str = "auto", threads: int | None = None):
-    """Analysed (not yet factorised) symmetric solver for the pattern ``upper`` (see :class:`PardisoFactor`)."""
+def symmetric_factor(upper: sp.csr_matrix, mtype: int = 2, backend: str = "auto", threads: int | None = None,
+                     single: bool = False):
+    """Analysed (not yet factorised) symmetric solver for the pattern ``upper`` (see :class:`PardisoFactor`);
+    ``single``: in single precision (PARDISO only; SuperLU stays in double)."""
     name = resolve_backend(backend)
     if name == "pardiso":
-        return PardisoFactor(upper, mtype, threads)
+        return PardisoFactor(upper, mtype, threads, single=single)
     return SuperLUFactor(upper, mtype)
 
 

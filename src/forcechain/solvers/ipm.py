@@ -72,6 +72,15 @@ one is solved by conjugate gradients on Gᵀ D G preconditioned by M, and what
 they leave is the next iteration's primal residual. The exact solve and the
 certificate do not depend on any of this.
 
+Single precision (large samples). From ``SINGLE_MIN_UNKNOWNS`` unknowns on, the
+whole matrix, which serves until the first reduced one, is analysed and
+factorised in single precision (PARDISO ``iparm[27] = 1``: 10.7–12.1 s against
+18–25 s at 10⁶ discs), and its solves are refined by the same conjugate
+gradients. A float32 factor of a matrix this ill-conditioned is a poor solver
+(stationary refinement gains a factor of about 8 a step at 10⁶) but a good
+preconditioner. If the whole matrix is still in use below ``SINGLE_MU``, it is
+analysed again in double precision.
+
 Termination. The iteration stops as soon as the active set is clear: every
 contact is decided by ``f_l/s_l`` being far above or below 1 (strict
 complementarity), or μ < ``EARLY_MU`` with few contacts undecided (below
@@ -172,6 +181,15 @@ EARLY_MENDING_ITERATIONS = 4
 #: 55 iterations, the exact one (7.8e-14).
 #: Every sample of the default campaign is below it.
 EARLY_MAX_UNKNOWNS = 100_000
+#: The iteration has settled once every contact is decided, or μ is below SETTLE_MU (LARGE_SETTLE_MU from
+#: EARLY_MAX_UNKNOWNS unknowns on), or it has stalled below μ = 1e-8. The contacts still undecided at μ are
+#: those with f and s both below about √μ; at 10⁶ discs a set that misplaces one costs an exact solve that
+#: fails (60–180 s), against about 8 s for one more iteration. Measured at 1000 × 1000 (isotropic): the set of
+#: iteration 40 (μ < 1e-13, 13 undecided) lost a pivot in its LDLᵀ (a self-stress), and it and the sets of
+#: the iterations before failed after 171, 129 and 177 s each; in another run the set of iteration 41
+#: (μ = 1.2e-15, 2 undecided) was exact.
+SETTLE_MU = 1e-13
+LARGE_SETTLE_MU = 1e-15
 
 #: Without a kept factor of the failed set (whose Schur complement picks the undecided contacts that close no
 #: self-stress), it is retried widened by all its undecided contacts only when there are at most this many: each
@@ -200,6 +218,17 @@ REDUCE_READMIT = 3e-2
 #: iteration had not converged after 45 iterations (28 with them).
 REDUCED_CG_ITERATIONS = 10
 REDUCED_CG_TOL = 1e-1
+
+#: From this many unknowns on (with PARDISO, and where reduced matrices are used), the whole normal matrix is
+#: analysed and factorised in single precision: its factor is a preconditioner, and each corrector's solve is
+#: refined by the conjugate gradients of the reduced matrices (REDUCED_CG_ITERATIONS, REDUCED_CG_TOL). Once μ is
+#: below SINGLE_MU with the whole matrix still in use, it is analysed again in double precision. Measured at
+#: 1000 × 1000 (isotropic, one instrumented run each, same code otherwise; see docs/benchmarks.md, session 15):
+#: the ten whole-matrix iterations took 13.5–16.9 s each against 23–28 s, with 5–11 solves each against 5–6, the
+#: same 41 iterations and exact set; the first 10 iterations' primal residuals stayed within 3× of the double
+#: ones. At 316 × 316, 25.1 s against 27.1 s, 30 iterations each, the same set.
+SINGLE_MIN_UNKNOWNS = 100_000
+SINGLE_MU = 1e-4
 
 #: σ11/σ22 of the paper's seven biaxial loads (σ12 = 0, σ11 + σ22 = 2).
 BIAXIAL_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, float(np.sqrt(3.0)), 3.0, 10.0)
@@ -243,7 +272,7 @@ class NormalEquations:
     factor is that of a 2-D stiffness matrix.
     """
 
-    def __init__(self, problem, backend: str = "auto", threads: int | None = None):
+    def __init__(self, problem, backend: str = "auto", threads: int | None = None, single: bool = False):
         G = problem.G.tocsr()
         N, m = G.shape
         ns = problem.n_strain
@@ -262,6 +291,8 @@ class NormalEquations:
         self._dof_disc = np.empty(md, dtype=np.int64)
         self._dof_disc[problem.disc_dof[free]] = np.nonzero(free)[0]
         self.kept = None  # the contacts whose rows the matrix holds exactly (None: all, see :meth:`reduced`)
+        # a single-precision factor (PARDISO; SINGLE_MIN_UNKNOWNS): a preconditioner, each solve refined by CG
+        self.single = bool(single) and self.backend == "pardiso"
         self._wc = None  # a reduced matrix's contact weights in the 3 × 3 strain block (None: 1)
         # pattern of K and the map D -> K.data, from the pairs of entries of each row of G_d
         cnt = np.diff(Gd.indptr)
@@ -320,6 +351,7 @@ class NormalEquations:
         del p_row, held, live, scale, index, within
         out.kept = keep  # B holds the strain couplings of these contacts only (assemble)
         out._wc = np.where(keep, 1.0, c)
+        out.single = False
         out._layout(rows[entry], cols[entry], P_red, threads)
         return out
 
@@ -350,8 +382,17 @@ class NormalEquations:
         self._diag_pos = np.concatenate([self._disc_pos[diag_pos], self._c_pos[iu == ju]])
         self.upper = sp.csr_matrix((np.zeros(full_cols.size), full_cols, full_indptr), shape=(m, m))
         del k, full_cols, diag_pos
-        self.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads)
+        self.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads, single=self.single)
         self.n_factorizations = 0
+
+    def double(self, threads: int | None = None) -> "NormalEquations":
+        """The same matrix with a double-precision factor (a new analysis of the same pattern); call :meth:`free`
+        on the result. For a whole matrix analysed in single precision once the iteration needs more."""
+        out = copy.copy(self)
+        out.single = False
+        out.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads)
+        out.n_factorizations = 0
+        return out
 
     def assemble(self, D) -> np.ndarray:
         """The upper triangle's values (in the order of ``self.upper``) of ``Gᵀ D G`` for contact weights D (N,),
@@ -393,7 +434,7 @@ class NormalEquations:
         if not refine:
             return dU
         stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
-        if self.kept is not None:
+        if self.kept is not None or self.single:
             return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop)
         last = np.inf
         for _ in range(refine):
@@ -446,10 +487,17 @@ class NormalEquations:
 
 
 def _max_step(x, dx):
-    neg = dx < 0
-    if not neg.any():
-        return np.inf
-    return float(np.min(-x[neg] / dx[neg]))
+    """The largest α with x + α dx ≥ 0, for x > 0 (an interior iterate): 1 / max(−dx/x), inf if dx ≥ 0.
+
+    One division and one reduction, no masks: 10 ms against 87 ms for ``min(−x[dx<0] / dx[dx<0])`` at
+    3 × 10⁶ contacts, where each iteration takes it 4–8 times. A zero entry of x (not an interior point)
+    falls back to the masked form."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low = float(np.min(dx / x))
+    if low != low:  # nan: 0/0 somewhere
+        neg = dx < 0
+        return float(np.min(-x[neg] / dx[neg])) if neg.any() else np.inf
+    return np.inf if low >= 0.0 else -1.0 / low
 
 
 def _progress_bar(progress, total, desc):
@@ -528,7 +576,7 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     if not (proximal >= 0.0 and np.isfinite(proximal)):
         raise InputError(f"proximal = {proximal!r} must be a finite number ≥ 0, e.g. {PROXIMAL:g}")
     own = normal_equations is None
-    ne = NormalEquations(problem, backend, threads) if own else normal_equations
+    ne = NormalEquations(problem, backend, threads, single=_single(problem)) if own else normal_equations
     if ne.N != problem.n_contacts or ne.m != problem.n_dof:
         raise InputError("normal_equations belong to another sample or boundary condition: build them from this problem")
     try:
@@ -540,6 +588,11 @@ def solve_ipm(problem, *, tol: float = CERTIFICATE_TOL, max_iter: int = 80, back
     finally:
         if own:
             ne.free()
+
+
+def _single(problem) -> bool:
+    """Whether the whole normal matrix of ``problem`` is factorised in single precision (SINGLE_MIN_UNKNOWNS)."""
+    return problem.n_dof >= max(SINGLE_MIN_UNKNOWNS, REDUCE_MIN_UNKNOWNS)
 
 
 def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, progress, t0, snapshot=None,
@@ -620,6 +673,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
     mat = ne  # the normal matrix factorised: ne's, or a reduced one (REDUCE_MIN_UNKNOWNS)
     reduce_on = ne.m >= REDUCE_MIN_UNKNOWNS
     early_on = ne.m < EARLY_MAX_UNKNOWNS  # sets offered before the iteration has settled (EARLY_MU)
+    settle_mu = SETTLE_MU if early_on else LARGE_SETTLE_MU  # settled below this μ even with contacts undecided
     # primal residual per entry relative to its own scale: 1 (= f_s) on the discs, |F| on the strains
     p_scale = np.ones(ne.m)
     if ne.ns:
@@ -648,6 +702,8 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                         warnings.warn(f"interior point: no reduced normal matrix at iteration {it} ({exc}); "
                                       "the whole one is used", RuntimeWarning, stacklevel=2)
             mu = float(f @ s) / N
+            if mat is ne and ne.single and (mu < SINGLE_MU or not reduce_on):
+                mat = ne.double(getattr(ne.factor, "threads", None))  # late iterations need a double factor
             r_p = F - ne.GT(f)
             r_d = h0 - ne.G(U) - s
             s_prox = s + prox * f
@@ -665,7 +721,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
 
             # the primal error a direction may leave behind: none on the whole matrix (refinement to rounding); on a
             # reduced one, whose conjugate gradients would otherwise run to their cap, a fraction of μ
-            atol = 0.0 if mat.kept is None else REDUCED_CG_TOL * mu
+            atol = 0.0 if mat.kept is None and not mat.single else REDUCED_CG_TOL * mu
 
             def direction(r_c, refine, residuals=True):
                 rp, rd = (r_p, r_d) if residuals else (0.0, 0.0)
@@ -726,7 +782,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             stalled = len(traj["mu"]) > 3 and mu_now > 0.5 * traj["mu"][-4]
             early = (early_on and mu_now < EARLY_MU and undecided <= min(EARLY_UNDECIDED * N, EARLY_UNDECIDED_MAX)
                      and not early_failed)
-            settled = undecided == 0 or mu_now < 1e-13 or (stalled and mu_now < 1e-8)
+            settled = undecided == 0 or mu_now < settle_mu or (stalled and mu_now < 1e-8)
             if settled or early:
                 cand = ratio > 1.0
                 # an early set tried quickly gets its thorough try once the iteration has settled on it. Measured in
@@ -854,7 +910,8 @@ def solve_load_sweep(sample, bc, stresses, method: str = "ipm", *, tol: float = 
         return [solve(p, method=method, tol=tol, **options) for p in problems]
     if "start" in options or "normal_equations" in options:
         raise InputError("solve_load_sweep chooses start and normal_equations itself: do not pass them")
-    ne = NormalEquations(problems[0], options.pop("backend", "auto"), options.pop("threads", None))
+    ne = NormalEquations(problems[0], options.pop("backend", "auto"), options.pop("threads", None),
+                         single=_single(problems[0]))
     out = []
     try:
         prev = None
