@@ -74,8 +74,8 @@ certificate do not depend on any of this.
 
 Single precision (large samples). From ``SINGLE_MIN_UNKNOWNS`` unknowns on, the
 whole matrix, which serves until the first reduced one, is analysed and
-factorised in single precision (PARDISO ``iparm[27] = 1``: 10.7–12.1 s against
-18–25 s at 10⁶ discs), and its solves are refined by the same conjugate
+factorised in single precision (PARDISO ``iparm[27] = 1``: 11.5–13.1 s against
+19.5–24.9 s at 10⁶ discs), and its solves are refined by the same conjugate
 gradients. A float32 factor of a matrix this ill-conditioned is a poor solver
 (stationary refinement gains a factor of about 8 a step at 10⁶) but a good
 preconditioner. If the whole matrix is still in use below ``SINGLE_MU``, it is
@@ -185,9 +185,9 @@ EARLY_MAX_UNKNOWNS = 100_000
 #: EARLY_MAX_UNKNOWNS unknowns on), or it has stalled below μ = 1e-8. The contacts still undecided at μ are
 #: those with f and s both below about √μ; at 10⁶ discs a set that misplaces one costs an exact solve that
 #: fails (60–180 s), against about 8 s for one more iteration. Measured at 1000 × 1000 (isotropic): the set of
-#: iteration 40 (μ < 1e-13, 13 undecided) lost a pivot in its LDLᵀ (a self-stress), and it and the sets of
-#: the iterations before failed after 171, 129 and 177 s each; in another run the set of iteration 41
-#: (μ = 1.2e-15, 2 undecided) was exact.
+#: iteration 40 (μ < 1e-13, 13 undecided) lost a pivot in its LDLᵀ (a self-stress), and it, its widened set and
+#: the set of iteration 39 failed after 171, 129 and 177 s. With this rule the next run (its iteration 40 alike:
+#: μ = 4.6e-14, 20 undecided) went on to iteration 41 (μ = 6.4e-16, 5 undecided), whose set was exact.
 SETTLE_MU = 1e-13
 LARGE_SETTLE_MU = 1e-15
 
@@ -223,10 +223,11 @@ REDUCED_CG_TOL = 1e-1
 #: analysed and factorised in single precision: its factor is a preconditioner, and each corrector's solve is
 #: refined by the conjugate gradients of the reduced matrices (REDUCED_CG_ITERATIONS, REDUCED_CG_TOL). Once μ is
 #: below SINGLE_MU with the whole matrix still in use, it is analysed again in double precision. Measured at
-#: 1000 × 1000 (isotropic, one instrumented run each, same code otherwise; see docs/benchmarks.md, session 15):
-#: the ten whole-matrix iterations took 13.5–16.9 s each against 23–28 s, with 5–11 solves each against 5–6, the
-#: same 41 iterations and exact set; the first 10 iterations' primal residuals stayed within 3× of the double
-#: ones. At 316 × 316, 25.1 s against 27.1 s, 30 iterations each, the same set.
+#: 1000 × 1000 (isotropic, two instrumented runs one after the other, same code otherwise; docs/benchmarks.md,
+#: session 15): the ten whole-matrix iterations took 13.8–17.9 s each against 22.8–27.9 s (factorisations 12.2
+#: against 21.5 s on average), with 5–11 solves each against 5–6; 41 and 42 iterations, the same exact set; the
+#: primal residuals of iterations 1–10 within 3× of the double ones. At 316 × 316, 25.1 s against 27.1 s, 30
+#: iterations each, the same set.
 SINGLE_MIN_UNKNOWNS = 100_000
 SINGLE_MU = 1e-4
 
@@ -426,8 +427,9 @@ class NormalEquations:
         step leaves behind (Gᵀ df − r_p), so refinement stops once it is below ``atol`` (absolute,
         scaled force units) or below 1e-15 of ``rhs``, whichever is larger.
 
-        On a reduced matrix (:meth:`reduced`) the refinement is by conjugate gradients preconditioned by it, at
-        most ``REDUCED_CG_ITERATIONS`` of them when ``refine`` is nonzero, none otherwise: the stationary
+        On a reduced matrix (:meth:`reduced`), or with a single-precision factor (SINGLE_MIN_UNKNOWNS), the
+        refinement is by conjugate gradients preconditioned by the factor, at most ``REDUCED_CG_ITERATIONS`` of
+        them when ``refine`` is nonzero, none otherwise: the stationary
         iteration stalls there (measured: the primal residual of a 10⁶-disc cell rose from 5e-8 to 1e-5 with
         the first reduced matrix, and the iteration took 49 iterations instead of 40)."""
         dU = self.solve_regularised(rhs)
