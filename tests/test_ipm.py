@@ -276,7 +276,7 @@ def test_a_single_precision_pardiso_factor_is_a_preconditioner_of_float32_accura
         assert np.abs(A @ x - b).max() < 1e-12 * np.abs(b).max()
     finally:
         fac.free()
-    with pytest.raises(ValueError, match="single precision is for SPD matrices"):
+    with pytest.raises(ValueError, match="single=True is for SPD matrices .* pass single=False"):
         finalize.PardisoFactor(upper, mtype=-2, single=True)
 
 

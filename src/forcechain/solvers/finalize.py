@@ -234,7 +234,7 @@ class PardisoFactor:
         self.mtype = int(mtype)
         self.single = bool(single)
         if self.single and self.mtype != 2:
-            raise ValueError(f"single precision is for SPD matrices (mtype 2), not mtype {self.mtype}")
+            raise ValueError(f"single=True is for SPD matrices (mtype 2), not mtype {self.mtype}: pass single=False")
         self._dtype = np.float32 if self.single else np.float64
         self.indptr = np.ascontiguousarray(upper.indptr, dtype=np.int32)
         self.indices = np.ascontiguousarray(upper.indices, dtype=np.int32)
