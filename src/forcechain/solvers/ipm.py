@@ -383,6 +383,10 @@ class NormalEquations:
         self._diag_pos = np.concatenate([self._disc_pos[diag_pos], self._c_pos[iu == ju]])
         self.upper = sp.csr_matrix((np.zeros(full_cols.size), full_cols, full_indptr), shape=(m, m))
         del k, full_cols, diag_pos
+        self._analyse(threads)
+
+    def _analyse(self, threads):
+        """A new factor of ``self.upper``'s pattern, in the precision ``self.single`` says, analysed."""
         self.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads, single=self.single)
         self.n_factorizations = 0
 
@@ -391,9 +395,14 @@ class NormalEquations:
         on the result. For a whole matrix analysed in single precision once the iteration needs more."""
         out = copy.copy(self)
         out.single = False
-        out.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads)
-        out.n_factorizations = 0
+        out._analyse(threads)
         return out
+
+    @property
+    def cg_refined(self) -> bool:
+        """Whether :meth:`solve` refines by conjugate gradients (a reduced matrix, or a single-precision factor),
+        which stop at the caller's tolerance, rather than to rounding."""
+        return self.kept is not None or self.single
 
     def assemble(self, D) -> np.ndarray:
         """The upper triangle's values (in the order of ``self.upper``) of ``Gᵀ D G`` for contact weights D (N,),
@@ -436,7 +445,7 @@ class NormalEquations:
         if not refine:
             return dU
         stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
-        if self.kept is not None or self.single:
+        if self.cg_refined:
             return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop)
         last = np.inf
         for _ in range(refine):
@@ -721,9 +730,10 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
             if not factored:
                 break
 
-            # the primal error a direction may leave behind: none on the whole matrix (refinement to rounding); on a
-            # reduced one, whose conjugate gradients would otherwise run to their cap, a fraction of μ
-            atol = 0.0 if mat.kept is None and not mat.single else REDUCED_CG_TOL * mu
+            # the primal error a direction may leave behind: none on the whole double matrix (refinement to rounding);
+            # where conjugate gradients refine (a reduced matrix, a single factor), which would otherwise run to their
+            # cap, a fraction of μ
+            atol = REDUCED_CG_TOL * mu if mat.cg_refined else 0.0
 
             def direction(r_c, refine, residuals=True):
                 rp, rd = (r_p, r_d) if residuals else (0.0, 0.0)
