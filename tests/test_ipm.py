@@ -132,25 +132,27 @@ def test_max_step_is_the_distance_to_the_boundary():
 
 def _disc_block_matrix(p, D, keep):
     """M of :meth:`NormalEquations.reduced`, built contact by contact: G_Kᵀ D G_K, plus for each dropped contact l
-    touching c parts (each disc, the strain) c D_l g_pᵀ g_p for each of its parts g_p (dense, n_dof × n_dof)."""
+    touching c discs its exact term D_l g gᵀ with the blocks between two different discs removed and each disc's
+    own block multiplied by c (dense, n_dof × n_dof); the strain's rows and columns stay exact."""
     G = p.G.tocsr()
     groups = np.full(p.n_dof, -1)
     for disc, cols in enumerate(p.disc_dof):
         groups[cols[cols >= 0]] = disc
-    groups[p.n_dof - p.n_strain:] = p.sample.n_discs
-    rows, cols, vals, weights = [], [], [], []
+    strain = p.sample.n_discs
+    groups[p.n_dof - p.n_strain:] = strain
+    Gk = G[np.nonzero(keep)[0]]
+    M = (Gk.T @ sp.diags(D[keep]) @ Gk).toarray()
     for l in np.nonzero(~keep)[0]:
         idx, val = G.indices[G.indptr[l]:G.indptr[l + 1]], G.data[G.indptr[l]:G.indptr[l + 1]]
-        parts = np.unique(groups[idx[val != 0]])
-        for g in parts:
-            sel = (groups[idx] == g) & (val != 0)
-            rows += [len(weights)] * int(sel.sum())
-            cols += list(idx[sel])
-            vals += list(val[sel])
-            weights.append(len(parts) * D[l])
-    S = sp.csr_matrix((vals, (rows, cols)), shape=(len(weights), p.n_dof))
-    Gk = G[np.nonzero(keep)[0]]
-    return (Gk.T @ sp.diags(D[keep]) @ Gk + S.T @ sp.diags(np.asarray(weights)) @ S).toarray()
+        idx, val = idx[val != 0], val[val != 0]
+        part = groups[idx]
+        c = np.unique(part[part != strain]).size
+        term = D[l] * np.outer(val, val)
+        disc_pair = (part[:, None] != strain) & (part[None, :] != strain)
+        term[disc_pair & (part[:, None] != part[None, :])] = 0.0  # the coupling between two discs goes
+        term[disc_pair & (part[:, None] == part[None, :])] *= c  # each disc's own block counts c times
+        M[np.ix_(idx, idx)] += term
+    return M
 
 
 @pytest.mark.parametrize("bc,make", [CASES[0], CASES[1], CASES[3]], ids=["periodic", "walls", "pressure"])
@@ -191,6 +193,40 @@ def test_a_reduced_normal_matrix_replaces_the_dropped_rows_by_their_disc_blocks(
             np.testing.assert_allclose(whole.assemble(D), ne.assemble(D), rtol=1e-14)
         finally:
             whole.free()
+    finally:
+        red.free()
+        ne.free()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_conjugate_gradients_stop_on_the_residual_scaled_entry_by_entry(backend, monkeypatch):
+    """On a reduced matrix, NormalEquations.solve stops its conjugate gradients once max |r / scale| is below atol
+    (the interior point passes the primal residual's scale: 1 on the discs, |F_ε| on the strain rows): rows with a
+    large scale no longer hold them to a tolerance meant for the others, and the answer meets the scaled one."""
+    p = fc.assemble(fc.periodic_cell(12, 12, alpha=0.01, seed=2), "periodic", (1.0, 1.0, 0.0))
+    rng = np.random.default_rng(6)
+    D = rng.lognormal(0.0, 2.0, p.n_contacts)
+    ne = NormalEquations(p, backend)
+    red = ne.reduced(D > np.quantile(D, 0.4))
+    monkeypatch.setattr(ipm_module, "REDUCED_CG_ITERATIONS", 60)
+    try:
+        red.assemble_factor(D, 1e-14)
+        K = p.G.T @ sp.diags(D) @ p.G
+        rhs = rng.standard_normal(p.n_dof)
+        scale = np.ones(p.n_dof)
+        scale[: p.n_dof - 3] = 1e4  # the disc rows measured loosely, the strain rows as they are
+        atol = 1e-6
+        counts = {}
+        solve = red.solve_regularised
+        for name, sc in (("unscaled", 1.0), ("scaled", scale)):
+            calls = []
+            red.solve_regularised = lambda r: (calls.append(1), solve(r))[1]
+            x = red.solve(D, rhs, refine=1, atol=atol, scale=sc)
+            del red.solve_regularised
+            r = rhs - K @ x
+            assert np.abs(r / sc).max() <= atol
+            counts[name] = len(calls)
+        assert counts["scaled"] < counts["unscaled"]
     finally:
         red.free()
         ne.free()
@@ -987,6 +1023,33 @@ def test_pardiso_two_level_factorisation_only_where_it_pays(n, mtype, order, two
         x = fac.factor().solve(b)
         full = A + sp.triu(A, k=1).T
         np.testing.assert_allclose(full @ x, b, atol=1e-12 * np.abs(b).max())
+    finally:
+        fac.free()
+
+
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+@pytest.mark.parametrize("columns", [1, 2, 3, 4, 5])
+def test_an_indefinite_pardiso_solve_of_a_few_columns_pads_them_and_gives_each_column_its_own_answer(columns,
+                                                                                                    monkeypatch):
+    """A bordered (indefinite) factor solves 2 or 3 right-hand sides as PAD_RHS columns (PARDISO's faster blocked
+    path), and hands back exactly the columns asked for, each equal to its own one-column solve; 1 column and
+    PAD_RHS or more go as they are."""
+    rng = np.random.default_rng(5)
+    G = sp.hstack([sp.identity(60), sp.random(60, 40, density=0.1, random_state=rng)]).tocsr()  # full row rank
+    K = finalize._bordered_matrix(G)  # [[I, Gᵀ], [G, 0]]: nonsingular, indefinite
+    fac = finalize.PardisoFactor(finalize._upper_with_diagonal(K), mtype=-2, threads=1).factor()
+    seen = []
+    call = fac._call
+    monkeypatch.setattr(fac, "_call", lambda phase, b, x, nrhs: (seen.append(nrhs), call(phase, b, x, nrhs)))
+    try:
+        b = rng.standard_normal((K.shape[0], columns))
+        x = fac.solve(b)
+        assert x.shape == b.shape and x.dtype == np.float64
+        assert seen[0] == (finalize.PAD_RHS if 1 < columns < finalize.PAD_RHS else columns)
+        np.testing.assert_allclose(K @ x, b, atol=1e-9 * np.abs(b).max())
+        for j in range(columns):
+            np.testing.assert_allclose(x[:, j], fac.solve(b[:, j]), rtol=1e-10, atol=1e-12 * np.abs(x).max())
+        assert fac.solve(b[:, 0]).shape == (K.shape[0],)
     finally:
         fac.free()
 

@@ -195,6 +195,14 @@ def default_threads(n_unknowns: int, max_threads: int) -> int:
 TWO_LEVEL_MIN_UNKNOWNS = 10_000
 
 
+#: An indefinite factor's solve of 2 or 3 right-hand sides is padded with zero columns to this many: PARDISO (MKL
+#: 2026.2) solves 4 columns with a blocked code path that 2 and 3 miss. Measured on the bordered LDLᵀ of certified
+#: sets (periodic cells, two threads, medians of 3–5): 316 × 316 (3.2·10⁵ unknowns), 1, 2, 3, 4 columns in 130, 299,
+#: 361, 233 ms; 112 × 112, 16, 43, 41, 27 ms. Not for SPD factors: there 1 column is the cheapest per column, and
+#: a single-precision factor's solve of 2–4 columns took 12–14× that of one (316 × 316).
+PAD_RHS = 4
+
+
 class PardisoFactor:
     """MKL PARDISO on a real symmetric matrix given by its upper triangle.
 
@@ -305,10 +313,14 @@ class PardisoFactor:
         """Solve ``A x = b`` for b of shape (n,) or (n, r)."""
         b = np.asarray(b, dtype=np.float64)
         shape = b.shape
-        bb = np.asfortranarray(b.reshape(self.n, -1), dtype=self._dtype)
+        bb = b.reshape(self.n, -1)
+        r = bb.shape[1]
+        if self.mtype == -2 and 1 < r < PAD_RHS:
+            bb = np.concatenate([bb, np.zeros((self.n, PAD_RHS - r))], axis=1)  # the faster blocked solve
+        bb = np.asfortranarray(bb, dtype=self._dtype)
         x = np.zeros_like(bb, order="F")
         self._call(33, bb, x, bb.shape[1])
-        return x.reshape(shape).astype(np.float64, copy=False)
+        return x[:, :r].reshape(shape).astype(np.float64, copy=False)
 
     @property
     def perturbed_pivots(self) -> int:

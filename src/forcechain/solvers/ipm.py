@@ -63,9 +63,10 @@ contacts are open (f/s → 0): their terms of Gᵀ D G are negligible, yet they 
 the cost of its factor, whose fill depends on the pattern, not on the values
 (measured at 10⁶ discs: 28–32 s for the whole matrix, 7.5 s with the open
 contacts' rows left out). From ``REDUCE_MIN_UNKNOWNS`` unknowns on, once enough
-contacts are open, a reduced matrix M is factorised instead: each open contact's
-row is replaced by its disc blocks, so that M ⪰ Gᵀ D G and its pattern is that
-of the other contacts (:meth:`NormalEquations.reduced`, analysed anew each time
+contacts are open, a reduced matrix M is factorised instead: each open contact
+loses its coupling between its two discs (its disc blocks, weighted, and its
+strain couplings stay), so that M ⪰ Gᵀ D G and its pattern is that of the other
+contacts (:meth:`NormalEquations.reduced`, analysed anew each time
 the open set has grown or a dropped contact closes). G and Gᵀ stay exact, so
 every step satisfies the dual and complementarity equations exactly; the primal
 one is solved by conjugate gradients on Gᵀ D G preconditioned by M, and what
@@ -294,7 +295,6 @@ class NormalEquations:
         self.kept = None  # the contacts whose rows the matrix holds exactly (None: all, see :meth:`reduced`)
         # a single-precision factor (PARDISO; SINGLE_MIN_UNKNOWNS): a preconditioner, each solve refined by CG
         self.single = bool(single) and self.backend == "pardiso"
-        self._wc = None  # a reduced matrix's contact weights in the 3 × 3 strain block (None: 1)
         # pattern of K and the map D -> K.data, from the pairs of entries of each row of G_d
         cnt = np.diff(Gd.indptr)
         row_e = np.repeat(np.arange(N), cnt)
@@ -314,12 +314,15 @@ class NormalEquations:
 
     def reduced(self, keep, threads: int | None = None) -> "NormalEquations":
         """The same operators (``G``, ``Gᵀ``), a sparser matrix: the rows of the contacts outside ``keep`` (N,
-        bool) are replaced by their disc blocks alone (see :data:`REDUCE_MIN_UNKNOWNS`). A contact l touching c
-        parts (each disc, and the strain if its row has strain entries) adds ``c D_l g_pᵀ g_p`` for each of its
-        parts g_p instead of ``D_l gᵀ g``: that is ⪰ the exact term (Cauchy–Schwarz), so the matrix M ⪰ Gᵀ D G,
-        equal to it but for those contacts, and M is a sound preconditioner for the conjugate gradients of
-        :meth:`solve`. The pattern is that of this matrix less the entries between two discs that only dropped
-        contacts couple (no new pairing of G's entries), analysed again; call :meth:`free` on the result."""
+        bool) lose their couplings between two discs (see :data:`REDUCE_MIN_UNKNOWNS`). A contact l touching c
+        discs adds, instead of ``D_l gᵀ g``, the same term without its blocks between two different discs and
+        with each disc's own block ``D_l g_pᵀ g_p`` counted c times: that is ⪰ the exact term (Cauchy–Schwarz),
+        so the matrix M ⪰ Gᵀ D G, equal to it but for those contacts, and M is a sound preconditioner for the
+        conjugate gradients of :meth:`solve`. Its strain couplings stay exact: the strain columns are dense in
+        the pattern anyway. (Measured at 316 × 316, isotropic, the same systems: with the strain counted as one
+        more part, 10 conjugate-gradient steps left strain residuals of 1e-8–1e-7 of |F_ε|, against rounding
+        level, and disc residuals 1–4× as large.) The pattern is that of this matrix less the entries between
+        two discs that only dropped contacts couple (no new pairing of G's entries), analysed again; call :meth:`free` on the result."""
         if self.kept is not None:
             raise ValueError(f"reduced() is taken of the whole normal matrix, and this one is reduced already "
                              f"({100 * self.kept.mean():.0f} % of the contacts kept): call it on the matrix it came from")
@@ -332,8 +335,6 @@ class NormalEquations:
         new_part[1:] = disc[1:] != disc[:-1]
         new_part[Gd.indptr[:-1][np.diff(Gd.indptr) > 0]] = True
         c = np.bincount(np.repeat(np.arange(self.N), np.diff(Gd.indptr)), weights=new_part, minlength=self.N)
-        if self.ns:
-            c += np.any(self.Ge != 0.0, axis=1)
         # the disc pattern's entries (row, col), in the order of P's rows
         counts = np.diff(self.upper.indptr)[:md] - self.ns
         rows = np.repeat(np.arange(md), counts)
@@ -350,8 +351,7 @@ class NormalEquations:
         indptr = np.concatenate([[0], np.cumsum(np.bincount(index[p_row[live]], minlength=n_red))])
         P_red = sp.csr_matrix((P.data[live] * scale[live], P.indices[live], indptr), shape=(n_red, self.N))
         del p_row, held, live, scale, index, within
-        out.kept = keep  # B holds the strain couplings of these contacts only (assemble)
-        out._wc = np.where(keep, 1.0, c)
+        out.kept = keep
         out.single = False
         out._layout(rows[entry], cols[entry], P_red, threads)
         return out
@@ -409,11 +409,10 @@ class NormalEquations:
         or of the reduced matrix (:meth:`reduced`)."""
         data = np.empty(self.upper.nnz)
         data[self._disc_pos] = self.P @ D
-        if self.ns:
-            Db = D if self.kept is None else np.where(self.kept, D, 0.0)
-            Dc = D if self._wc is None else D * self._wc
-            data[self._b_pos] = (self.GdT @ (Db[:, None] * self.Ge)).ravel()
-            data[self._c_pos] = (self.Ge.T @ (Dc[:, None] * self.Ge))[self._c_index]
+        if self.ns:  # the strain couplings, exact in a reduced matrix too
+            DGe = D[:, None] * self.Ge
+            data[self._b_pos] = (self.GdT @ DGe).ravel()
+            data[self._c_pos] = (self.Ge.T @ DGe)[self._c_index]
         return data
 
     def assemble_factor(self, D, regularization: float) -> None:
@@ -427,14 +426,20 @@ class NormalEquations:
         """Solve ``(Gᵀ D G + R) dU = rhs`` (m,) with the current factorisation (R the regularisation)."""
         return self.factor.solve(rhs)
 
-    def solve(self, D, rhs, refine: int = 1, atol: float = 0.0):
+    def solve(self, D, rhs, refine: int = 1, atol: float = 0.0, scale=1.0):
         """Solve ``(Gᵀ D G) dU = rhs``: the regularised solve, then up to ``refine`` steps of iterative
         refinement against the unregularised matrix (so that the regularisation does not leave a
         primal residual ``R dU`` behind; along the nearly free motions it has no effect).
 
         The residual ``rhs − Gᵀ D G dU`` of this equation is exactly the primal residual that the
-        step leaves behind (Gᵀ df − r_p), so refinement stops once it is below ``atol`` (absolute,
-        scaled force units) or below 1e-15 of ``rhs``, whichever is larger.
+        step leaves behind (Gᵀ df − r_p), so refinement stops once it is below ``atol`` or below 1e-15 of
+        ``rhs``, whichever is larger. The conjugate gradients measure each entry relative to ``scale`` (a
+        number or (m,)): the interior point passes the primal residual's, 1 on the discs and |F_ε| on the
+        strain rows. (Measured at 316 × 316: unscaled, the strain rows, 10⁵ times larger, held the conjugate
+        gradients to their cap where the disc rows had met the tolerance. With the scale and exact strain
+        couplings (:meth:`reduced`): 313 solves against 350 for the same 30 iterations; under σ11/σ22 = 10,
+        44–48 iterations against 56–60; at 10⁶ discs the single-precision whole-matrix phase 111 s against
+        139 s.)
 
         On a reduced matrix (:meth:`reduced`), or with a single-precision factor (SINGLE_MIN_UNKNOWNS), the
         refinement is by conjugate gradients preconditioned by the factor, at most ``REDUCED_CG_ITERATIONS`` of
@@ -444,9 +449,10 @@ class NormalEquations:
         dU = self.solve_regularised(rhs)
         if not refine:
             return dU
-        stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
         if self.cg_refined:
-            return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop)
+            stop = max(1e-15 * max(float(np.abs(rhs / scale).max()), 1e-300), atol)
+            return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop, scale)
+        stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
         last = np.inf
         for _ in range(refine):
             res = rhs - self.GT(D * self.G(dU))
@@ -457,10 +463,11 @@ class NormalEquations:
             dU = dU + self.solve_regularised(res)
         return dU
 
-    def _pcg(self, D, rhs, x, iterations, stop):
-        """Conjugate gradients on ``(Gᵀ D G) x = rhs`` from x, preconditioned by this (reduced) matrix's factor."""
+    def _pcg(self, D, rhs, x, iterations, stop, scale=1.0):
+        """Conjugate gradients on ``(Gᵀ D G) x = rhs`` from x, preconditioned by this (reduced) matrix's factor,
+        until ``max |r / scale| <= stop``."""
         r = rhs - self.GT(D * self.G(x))
-        if float(np.abs(r).max()) <= stop:
+        if float(np.abs(r / scale).max()) <= stop:
             return x
         z = self.solve_regularised(r)
         d = z
@@ -473,7 +480,7 @@ class NormalEquations:
             a = rz / dKd
             x = x + a * d
             r = r - a * Kd
-            if float(np.abs(r).max()) <= stop:
+            if float(np.abs(r / scale).max()) <= stop:
                 break
             z = self.solve_regularised(r)
             rz, rz_old = float(r @ z), rz
@@ -739,7 +746,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 rp, rd = (r_p, r_d) if residuals else (0.0, 0.0)
                 w = (r_c - f * rd) / s_prox
                 rhs = rp - ne.GT(w)
-                dU = mat.solve(D, rhs, refine, atol)
+                dU = mat.solve(D, rhs, refine, atol, p_scale)
                 GdU = ne.G(dU)
                 df = w + D * GdU
                 ds = rd - GdU + prox * df
