@@ -319,10 +319,11 @@ class NormalEquations:
         with each disc's own block ``D_l g_pᵀ g_p`` counted c times: that is ⪰ the exact term (Cauchy–Schwarz),
         so the matrix M ⪰ Gᵀ D G, equal to it but for those contacts, and M is a sound preconditioner for the
         conjugate gradients of :meth:`solve`. Its strain couplings stay exact: the strain columns are dense in
-        the pattern anyway. (Measured at 316 × 316, isotropic, the same systems: with the strain counted as one
-        more part, 10 conjugate-gradient steps left strain residuals of 1e-8–1e-7 of |F_ε|, against rounding
-        level, and disc residuals 1–4× as large.) The pattern is that of this matrix less the entries between
-        two discs that only dropped contacts couple (no new pairing of G's entries), analysed again; call :meth:`free` on the result."""
+        the pattern anyway. (Measured at 316 × 316, isotropic, the systems of four iterations: with the strain
+        counted as one more part, 10 conjugate-gradient steps left strain residuals of 3e-12–8e-8 of |F_ε|,
+        against 4e-15–5e-13, and disc residuals 3–4× as large.) The pattern is that of this matrix less the
+        entries between two discs that only dropped contacts couple (no new pairing of G's entries), analysed
+        again; call :meth:`free` on the result."""
         if self.kept is not None:
             raise ValueError(f"reduced() is taken of the whole normal matrix, and this one is reduced already "
                              f"({100 * self.kept.mean():.0f} % of the contacts kept): call it on the matrix it came from")
