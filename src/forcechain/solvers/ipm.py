@@ -450,10 +450,11 @@ class NormalEquations:
         dU = self.solve_regularised(rhs)
         if not refine:
             return dU
+        if not self.cg_refined:
+            scale = 1.0  # the stationary refinement of the whole double matrix measures unscaled, to rounding
+        stop = max(1e-15 * max(float(np.abs(rhs / scale).max()), 1e-300), atol)
         if self.cg_refined:
-            stop = max(1e-15 * max(float(np.abs(rhs / scale).max()), 1e-300), atol)
             return self._pcg(D, rhs, dU, REDUCED_CG_ITERATIONS, stop, scale)
-        stop = max(1e-15 * max(float(np.abs(rhs).max()), 1e-300), atol)
         last = np.inf
         for _ in range(refine):
             res = rhs - self.GT(D * self.G(dU))
@@ -465,8 +466,8 @@ class NormalEquations:
         return dU
 
     def _pcg(self, D, rhs, x, iterations, stop, scale=1.0):
-        """Conjugate gradients on ``(Gᵀ D G) x = rhs`` from x, preconditioned by this (reduced) matrix's factor,
-        until ``max |r / scale| <= stop``."""
+        """Conjugate gradients on ``(Gᵀ D G) x = rhs`` from x, preconditioned by this matrix's factor (reduced, or
+        single-precision), until ``max |r / scale| <= stop``."""
         r = rhs - self.GT(D * self.G(x))
         if float(np.abs(r / scale).max()) <= stop:
             return x
