@@ -370,6 +370,62 @@ def test_bordered_ldl_gives_highs_forces_proves_the_rank_and_solves_least_square
         np.testing.assert_allclose(f_l, f_s, rtol=1e-7, atol=1e-9 * p.force_scale)
 
 
+@pytest.mark.skipif(not pardiso_available(), reason="the whole matrix's METIS order comes from PARDISO")
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_bordered_ldl_in_the_whole_normal_matrix_order_gives_the_same_answer(highs_solutions, cid):
+    """The whole normal matrix's METIS order of the disc unknowns (a permutation of them) serves the bordered
+    LDLᵀ of an active set: the same forces and closure as its own METIS order, both HiGHS's; a wrong-length
+    order is refused by name."""
+    ref = highs_solutions[cid, 1]
+    p = ref.problem
+    md = p.n_dof - p.n_strain
+    ne = NormalEquations(p, "pardiso")
+    try:
+        order = ne.disc_order
+    finally:
+        ne.free()
+    np.testing.assert_array_equal(np.sort(order), np.arange(md))
+    idx = np.nonzero(ref.active)[0]
+    with finalize.ExactSolver(p, backend="pardiso", disc_order=order) as exact:
+        f, U, msg = exact(ref.active, ref.U)
+    assert "LDLᵀ of the bordered matrix" in msg
+    f_own, _, _ = finalize._exact_bordered_ldl(p, idx, ref.U)
+    np.testing.assert_allclose(f, f_own, rtol=1e-10, atol=1e-12 * p.force_scale)
+    np.testing.assert_allclose(f, ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+    np.testing.assert_allclose((p.h0 - p.G @ U)[idx], 0.0, atol=1e-12 * p.gap_scale)
+    with pytest.raises(ValueError, match=f"disc_order has {md - 1} entries for {md} disc unknowns"):
+        finalize._exact_bordered_ldl(p, idx, ref.U, disc_order=order[1:])
+
+
+def test_bordered_refinement_goes_on_while_it_pays(highs_solutions):
+    """The bordered answer's refinement, with an approximate inverse (1 − ρ) K⁻¹ whose every step cuts the
+    error by exactly 1/ρ: at ρ = 1e-4 it refines until rounding and the forces are HiGHS's; at ρ = 0.5 (a gain
+    below BORDERED_REFINE_GAIN) it stops after one step, and the set, not closed, is refused (None)."""
+    assert 2.0 < finalize.BORDERED_REFINE_GAIN < 1e4
+    ref = highs_solutions["periodic-30x30", 1]
+    p = ref.problem
+    idx = np.nonzero(ref.active)[0]
+    Gc = p.G[idx].tocsr()
+    w = finalize._strain_weights(Gc, p.n_strain)
+    K = finalize._bordered_matrix((Gc @ sp.diags(w)).tocsr()).tocsc()
+    lu = sp.linalg.splu(K)
+    U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(2).standard_normal(p.n_dof)
+
+    def run(rho):
+        calls = []
+
+        def solve(b):
+            calls.append(1)
+            return (1.0 - rho) * lu.solve(b)
+        return finalize._bordered_answer(p, idx, Gc, w, U0, solve, K), len(calls)
+    out, n = run(1e-4)
+    assert n >= 3  # 1e-4, 1e-8, 1e-12 of the answer: each step paid
+    np.testing.assert_allclose(out[0], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
+    np.testing.assert_allclose((p.h0 - p.G @ out[1])[idx], 0.0, atol=1e-12 * p.gap_scale)
+    out, n = run(0.5)
+    assert n == 2 and out is None
+
+
 def test_exact_solve_detects_a_self_stress(highs_solutions):
     ref = highs_solutions["walls-rect", 0]
     p = ref.problem

@@ -402,12 +402,13 @@ def resolve_backend(backend: str = "auto") -> str:
 
 
 def symmetric_factor(upper: sp.csr_matrix, mtype: int = 2, backend: str = "auto", threads: int | None = None,
-                     single: bool = False):
+                     single: bool = False, return_ordering: bool = False):
     """Analysed (not yet factorised) symmetric solver for the pattern ``upper`` (see :class:`PardisoFactor`);
-    ``single``: in single precision (PARDISO only; SuperLU stays in double)."""
+    ``single``: in single precision (PARDISO only; SuperLU stays in double); ``return_ordering``: PARDISO's
+    METIS order kept in its ``perm`` (SuperLU has none to give)."""
     name = resolve_backend(backend)
     if name == "pardiso":
-        return PardisoFactor(upper, mtype, threads, single=single)
+        return PardisoFactor(upper, mtype, threads, single=single, return_ordering=return_ordering)
     return SuperLUFactor(upper, mtype)
 
 
@@ -787,11 +788,12 @@ def _equilibrium_scale(problem) -> np.ndarray:
 BORDERED_CONTACT_BLOCK = 16
 
 
-def _bordered_keys(Gw: sp.csr_matrix, n_strain: int) -> np.ndarray:
+def _bordered_keys(Gw: sp.csr_matrix, n_strain: int, disc_order: np.ndarray | None = None) -> np.ndarray:
     """Sort keys of the unknowns of ``[[I, Gᵀ], [G, 0]]`` (U, then f): discs by METIS, each contact after its discs.
 
-    The disc dofs are ordered by METIS nested dissection of the disc graph (the
-    pattern of ``G_dᵀ G_d``), each contact comes after the later of its
+    The disc dofs are ordered by ``disc_order`` (perm[new] = old, every disc dof once) when given, else by
+    METIS nested dissection of the disc graph of this set (the
+    pattern of ``G_dᵀ G_d``); each contact comes after the later of its
     discs' dofs (at the end of its block of ``BORDERED_CONTACT_BLOCK`` disc
     positions), the dense strain dofs come last. A contact's pivot is then
     ``−|G_c|²`` less the couplings already eliminated, never a structural zero,
@@ -800,16 +802,29 @@ def _bordered_keys(Gw: sp.csr_matrix, n_strain: int) -> np.ndarray:
     holds (three of them, a rank deficit of 3), so three contacts J (one per
     direction, :func:`_pick_rows`) go last, with the strain dofs, as in the
     contact-space route.
+
+    An order of the whole contact network's disc graph (the METIS order of the whole normal matrix, which
+    an interior point has analysed anyway: :attr:`forcechain.solvers.ipm.NormalEquations.disc_order`)
+    serves every set of its contacts: a separator of the whole graph separates each of its subgraphs.
+    Measured on the final sets of 316 × 316 periodic cells (σ11/σ22 = 1, 10, 0.361): L of 9.0, 8.5, 5.2 M
+    entries with the whole order against 9.7, 11.1, 5.1 M with the set's own METIS, and the bordered solve
+    1.32, 1.02, 0.68 s against 1.78, 2.18, 1.06 s, the set's METIS (9.9 s at 10⁶ discs) saved.
     """
     k, m = Gw.shape
     md = m - n_strain
     Gd = Gw[:, :md].tocsr()
-    pattern = _upper_with_diagonal((abs(Gd).T @ abs(Gd)).tocsr())
-    pattern.data[:] = 1.0
-    pattern.setdiag(float(pattern.shape[0]))
-    ordering = PardisoFactor(pattern, mtype=2, return_ordering=True)
-    order_d = ordering.perm.astype(np.int64)
-    ordering.free()
+    if disc_order is not None:
+        order_d = np.asarray(disc_order, dtype=np.int64)
+        if order_d.shape != (md,):
+            raise ValueError(f"disc_order has {order_d.size} entries for {md} disc unknowns: pass the order of "
+                             f"this problem's disc unknowns (NormalEquations.disc_order), or None")
+    else:
+        pattern = _upper_with_diagonal((abs(Gd).T @ abs(Gd)).tocsr())
+        pattern.data[:] = 1.0
+        pattern.setdiag(float(pattern.shape[0]))
+        ordering = PardisoFactor(pattern, mtype=2, return_ordering=True)
+        order_d = ordering.perm.astype(np.int64)
+        ordering.free()
     pos = np.empty(md, dtype=np.int64)
     pos[order_d] = np.arange(md)
     last = np.maximum.reduceat(pos[Gd.indices], Gd.indptr[:-1]) if Gd.nnz else np.zeros(k, dtype=np.int64)
@@ -825,7 +840,8 @@ def _bordered_order(key: np.ndarray, m: int, J=()) -> np.ndarray:
     return np.argsort(key, kind="stable")
 
 
-def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders: int = 3):
+def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders: int = 3,
+                        disc_order: np.ndarray | None = None):
     """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
 
     ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
@@ -841,6 +857,7 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders
     ``keep``: return (f, U, message, base), base a :class:`_BorderedBase` holding the factor for
     nearby sets (the caller frees it), instead of freeing the factor. ``lines``: :func:`complete_lines` of
     ``idx`` if at hand. ``orders``: how many choices of J to try (at most three) before giving up.
+    ``disc_order``: the order of the disc unknowns (:func:`_bordered_keys`), None for METIS on this set.
     """
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
@@ -849,7 +866,7 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders
     Gw = (Gc @ sp.diags(w)).tocsr()
     K = _bordered_matrix(Gw)
     upper = _upper_with_diagonal(K)
-    key = _bordered_keys(Gw, ns)  # the METIS ordering of the discs, once for every choice of J
+    key = _bordered_keys(Gw, ns, disc_order)  # the order of the discs, once for every choice of J
     fac = None
     if ns and lines is None:
         lines = complete_lines(problem, idx)
@@ -888,6 +905,12 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders
     return force, U, msg
 
 
+#: The bordered answer's iterative refinement stops after a step that cut its error by less than this. Measured
+#: (periodic cells, the final sets): the first step gains 60–2 000×, the second at most 2.2× (316 × 316,
+#: isotropic: 5.4e-14 → 2.5e-14 of the load), a third never (it was computed and dropped, 2.3 s at 10⁶ discs).
+BORDERED_REFINE_GAIN = 4.0
+
+
 def _bordered_answer(problem, idx, Gc, w, U0, solve, K):
     """The two answers of the bordered system of C (rows ``idx``, ``Gc = G[idx]``, column weights w).
 
@@ -915,10 +938,12 @@ def _bordered_answer(problem, idx, Gc, w, U0, solve, K):
     for _ in range(3):  # iterative refinement on the bordered system's true residual
         sol = sol + solve(rhs - K @ sol)
         err = errors(sol)
-        if max(err) < max(best_err):
-            best, best_err = sol, err
-        else:
+        if not max(err) < max(best_err):
             break
+        gain = max(best_err) / max(max(err), np.finfo(float).tiny)
+        best, best_err = sol, err
+        if gain < BORDERED_REFINE_GAIN:
+            break  # at rounding: a further step would not pay
     f_err, u_err = best_err
     if not u_err <= EXACT_RESIDUAL_MAX:
         return None
@@ -1232,12 +1257,17 @@ class ExactSolver:
     replace if it is wrong. Measured at 10⁶ discs: such a set (372 undecided contacts) took three
     factorisations of 50 s, each with one lost pivot, and 26 s in the contact-space route, before the next
     iteration's set.
+
+    ``disc_order``: an elimination order of the disc unknowns for every bordered LDLᵀ (perm[new] = old; the
+    whole normal matrix's METIS order, :attr:`forcechain.solvers.ipm.NormalEquations.disc_order`), instead of
+    METIS on each set (see :func:`_bordered_keys`).
     """
 
     def __init__(self, problem, *, backend: str = "auto", permc_spec: str | None = None, reuse: bool = True,
-                 quick: bool = False):
+                 quick: bool = False, disc_order: np.ndarray | None = None):
         self.problem = problem
         self.quick = quick
+        self.disc_order = disc_order
         self.backend = resolve_backend(backend)
         self.permc_spec = permc_spec
         self.reuse = reuse and self.backend == "pardiso"
@@ -1285,7 +1315,8 @@ class ExactSolver:
         if name == "pardiso":
             # a set too small for updates leaves the first set's factor in place (for independent_extension)
             keep = self.reuse and (self._base is None or idx.size > UPDATE_MIN_CONTACTS)
-            out = _exact_bordered_ldl(problem, idx, U0, keep=keep, lines=lines, orders=1 if self.quick else 3)
+            out = _exact_bordered_ldl(problem, idx, U0, keep=keep, lines=lines, orders=1 if self.quick else 3,
+                                      disc_order=self.disc_order)
             if out is not None and keep:
                 self.close()
                 self._base = out[3]

@@ -293,6 +293,9 @@ class NormalEquations:
         self._dof_disc = np.empty(md, dtype=np.int64)
         self._dof_disc[problem.disc_dof[free]] = np.nonzero(free)[0]
         self.kept = None  # the contacts whose rows the matrix holds exactly (None: all, see :meth:`reduced`)
+        #: the whole matrix's elimination order of the disc unknowns (perm[new] = old; PARDISO's METIS, else
+        #: None), which the exact finish's bordered LDLᵀ of every active set reuses (finalize._bordered_keys)
+        self.disc_order = None
         # a single-precision factor (PARDISO; SINGLE_MIN_UNKNOWNS): a preconditioner, each solve refined by CG
         self.single = bool(single) and self.backend == "pardiso"
         # pattern of K and the map D -> K.data, from the pairs of entries of each row of G_d
@@ -387,8 +390,14 @@ class NormalEquations:
         self._analyse(threads)
 
     def _analyse(self, threads):
-        """A new factor of ``self.upper``'s pattern, in the precision ``self.single`` says, analysed."""
-        self.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads, single=self.single)
+        """A new factor of ``self.upper``'s pattern, in the precision ``self.single`` says, analysed; for the whole
+        matrix (PARDISO), its METIS order of the disc unknowns kept as :attr:`disc_order`."""
+        whole = self.kept is None and self.backend == "pardiso"
+        self.factor = symmetric_factor(self.upper, mtype=2, backend=self.backend, threads=threads, single=self.single,
+                                       return_ordering=whole)
+        if whole:
+            perm = self.factor.perm.astype(np.int64)
+            self.disc_order = perm[perm < self.md]
         self.n_factorizations = 0
 
     def double(self, threads: int | None = None) -> "NormalEquations":
@@ -829,7 +838,7 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
                 # before the iteration has settled: a quick try, its mending rounds on a budget
                 # (EARLY_MENDING_ITERATIONS); cand's factor also serves its widened set
                 budget = None if settled else EARLY_MENDING_ITERATIONS * float(np.median(it_seconds))
-                with ExactSolver(problem, backend=ne.backend, quick=not settled) as exact:
+                with ExactSolver(problem, backend=ne.backend, quick=not settled, disc_order=ne.disc_order) as exact:
                     sol = finish(problem, f0, U * hs, "ipm", t0, it, _version(ne.backend), tol,
                                  f"interior point{' (warm start)' if start is not None else ''}: "
                                  f"active set clear after {it} iterations", trajectory=_traj_arrays(traj), exact=exact,
@@ -886,8 +895,10 @@ def _run(problem, ne, tol, max_iter, reg, eta, decide_ratio, correctors, start, 
         if mat is not ne:
             mat.free()
     cand = f / s > 1.0
-    out = finish(problem, np.where(cand, f, 0.0) * fs, U * hs, "ipm", t0, it, _version(ne.backend), tol,
-                 f"interior point stopped after {it} iterations ({last_msg})", trajectory=_traj_arrays(traj))
+    with ExactSolver(problem, backend=ne.backend, disc_order=ne.disc_order) as exact:
+        out = finish(problem, np.where(cand, f, 0.0) * fs, U * hs, "ipm", t0, it, _version(ne.backend), tol,
+                     f"interior point stopped after {it} iterations ({last_msg})", trajectory=_traj_arrays(traj),
+                     exact=exact)
     if held and not exact_or_hold(out):
         return dataclasses.replace(held[0], solve_seconds=time.perf_counter() - t0, message=(
             f"{held[0].message}; no exact set followed in the {it} iterations"))
