@@ -398,9 +398,10 @@ def test_bordered_ldl_in_the_whole_normal_matrix_order_gives_the_same_answer(hig
 
 
 def test_bordered_refinement_goes_on_while_it_pays(highs_solutions):
-    """The bordered answer's refinement, with an approximate inverse (1 − ρ) K⁻¹ whose every step cuts the
-    error by exactly 1/ρ: at ρ = 1e-4 it refines until rounding and the forces are HiGHS's; at ρ = 0.5 (a gain
-    below BORDERED_REFINE_GAIN) it stops after one step, and the set, not closed, is refused (None)."""
+    """The bordered answer's refinement with approximate inverses (1 − ρ) K⁻¹, each step cutting the error by
+    exactly 1/ρ: at ρ = 1e-4 it refines to rounding and the forces are HiGHS's; a closed answer (first solve to
+    1e-11) refined at ρ = 0.5, a gain below BORDERED_REFINE_GAIN, stops after one step; an answer not closed goes
+    on while it gains (ρ = 0.5 throughout: all three steps), and the set, still not closed, is refused (None)."""
     assert 2.0 < finalize.BORDERED_REFINE_GAIN < 1e4
     ref = highs_solutions["periodic-30x30", 1]
     p = ref.problem
@@ -411,19 +412,23 @@ def test_bordered_refinement_goes_on_while_it_pays(highs_solutions):
     lu = sp.linalg.splu(K)
     U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(2).standard_normal(p.n_dof)
 
-    def run(rho):
+    def run(rho, rho_first=None):
         calls = []
 
         def solve(b):
+            r = rho_first if (rho_first is not None and not calls) else rho
             calls.append(1)
-            return (1.0 - rho) * lu.solve(b)
+            return (1.0 - r) * lu.solve(b)
         return finalize._bordered_answer(p, idx, Gc, w, U0, solve, K), len(calls)
     out, n = run(1e-4)
     assert n >= 3  # 1e-4, 1e-8, 1e-12 of the answer: each step paid
     np.testing.assert_allclose(out[0], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
     np.testing.assert_allclose((p.h0 - p.G @ out[1])[idx], 0.0, atol=1e-12 * p.gap_scale)
+    out, n = run(0.5, rho_first=1e-11)
+    assert n == 2 and out is not None
+    np.testing.assert_allclose(out[0], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
     out, n = run(0.5)
-    assert n == 2 and out is None
+    assert n == 4 and out is None
 
 
 def test_exact_solve_detects_a_self_stress(highs_solutions):

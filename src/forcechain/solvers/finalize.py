@@ -905,7 +905,8 @@ def _exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders
     return force, U, msg
 
 
-#: The bordered answer's iterative refinement stops after a step that cut its error by less than this. Measured
+#: The bordered answer's iterative refinement stops after a step that cut its error by less than this, once the
+#: answer is closed (both errors ≤ EXACT_RESIDUAL_MAX; before, it goes on while it gains at all). Measured
 #: (periodic cells, the final sets): the first step gains 60–2 000×, the second at most 2.2× (316 × 316,
 #: isotropic: 5.4e-14 → 2.5e-14 of the load), a third never (it was computed and dropped, 2.3 s at 10⁶ discs).
 BORDERED_REFINE_GAIN = 4.0
@@ -942,8 +943,8 @@ def _bordered_answer(problem, idx, Gc, w, U0, solve, K):
             break
         gain = max(best_err) / max(max(err), np.finfo(float).tiny)
         best, best_err = sol, err
-        if gain < BORDERED_REFINE_GAIN:
-            break  # at rounding: a further step would not pay
+        if gain < BORDERED_REFINE_GAIN and max(err) <= EXACT_RESIDUAL_MAX:
+            break  # closed, and at rounding: a further step would not pay
     f_err, u_err = best_err
     if not u_err <= EXACT_RESIDUAL_MAX:
         return None
