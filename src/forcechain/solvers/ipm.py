@@ -211,7 +211,13 @@ REDUCE_MIN_DROP = 0.15
 #: ... open: f/s below this (scaled). Measured at 316 × 316: at 1e-2 the first reduction comes four iterations earlier
 #: than at 1e-3 (iteration 10 against 14), and the iteration count is the same (28 against 29, 29 unreduced); at 10⁶
 #: 1 252 s, 41 iterations (with conjugate gradients) against 1 312 s, 49 iterations (1e-3, refinement only).
-REDUCE_OPEN = 1e-2
+#: Session 18 (a quiet machine, the whole-order finish): under anisotropic loads the 1e-2 reductions cost
+#: iterations. At 1000 × 1000, σ11/σ22 = 10, 1e-2 **failed uncertified** (80 iterations, μ falling 2–5 % a step from
+#: iteration 40, 60 000 contacts undecided, worst residual 2.8e-4 after 1 156 s), and 3e-3 certified exactly
+#: (1.1e-13) in 486 s, 57 iterations, 9.3 GB. Isotropic: 329 s against 306 s, 42 iterations both. At 316 × 316
+#: (seconds, 1e-2 → 3e-3): σ11/σ22 = 10, 32.0 → 19.4 (47 → 41 iterations; unreduced 40, 20.2 s); 3, 19.1 → 16.6;
+#: 0.361, 25.7 → 19.9; isotropic 15.7 → 15.5.
+REDUCE_OPEN = 3e-3
 REDUCE_READMIT = 3e-2
 #: On a reduced matrix each corrector's solve is refined by at most this many conjugate-gradient steps (on Gᵀ D G,
 #: preconditioned by the reduced factor; :meth:`NormalEquations.solve`), stopped once the residual is below
