@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -103,3 +104,21 @@ def test_rerun_resumes_without_solving_again(quick):
 def test_unknown_scale_is_an_input_error():
     with pytest.raises(ValueError, match="scale 'huge' is unknown"):
         R.get_scale("huge")
+
+
+def test_quick_gives_the_golden_numbers(quick):
+    """Every quantity of ``reproduce --scale quick`` (ours and its error) as recorded in
+    ``tests/data/reproduce_quick_golden.json``, to 1e-12 (timings and provenance aside). The record changes only
+    with an intended change of behaviour, said in its commit."""
+    out, _ = quick
+    golden = json.loads((Path(__file__).parent / "data" / "reproduce_quick_golden.json").read_text(encoding="utf-8"))
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert s["counts"] == golden["counts"]
+    assert sorted(s["quantities"]) == sorted(golden["quantities"])
+    for name, want in golden["quantities"].items():
+        got = s["quantities"][name]
+        for field in ("ours", "ours_err"):
+            if isinstance(want[field], float):
+                assert got[field] == pytest.approx(want[field], rel=1e-12, abs=0), (name, field)
+            else:
+                assert got[field] == want[field], (name, field)
