@@ -68,7 +68,7 @@ def run_single(kind, nx, args):
             out["work"] = float(res.fun * hs * fs)
     elif kind == "chol":
         import scipy.sparse as sp
-        from forcechain.solvers.finalize import symmetric_factor
+        from forcechain.solvers.linalg import symmetric_factor
         active = np.load(args.load_active)
         Gc = p.G[np.nonzero(active)[0]][:, :p.n_dof - p.n_strain].tocsc()
         K = (Gc.T @ Gc).tocsr()
@@ -116,7 +116,7 @@ def main(argv=None):
     ap.add_argument("--highs-time-limit", type=float, default=1200.0, help="linprog time limit (s)")
     ap.add_argument("--sweep", type=int, nargs="*", default=[], help="NX at which to time the 7-load sweep")
     ap.add_argument("--repeat", type=int, default=1, help="ipm runs per size (the median is printed)")
-    ap.add_argument("--threads", type=int, default=0, help="PARDISO threads (0: finalize.default_threads, the idle cores)")
+    ap.add_argument("--threads", type=int, default=0, help="PARDISO threads (0: the thread policy of forcechain.solvers.linalg.pardiso, the idle cores)")
     ap.add_argument("--json", help="also write the raw measurements to this file")
     ap.add_argument("--progress", action="store_true", help="show the interior point's progress bar (stderr)")
     ap.add_argument("--single", nargs=2, metavar=("KIND", "NX"), help=argparse.SUPPRESS)
@@ -132,7 +132,7 @@ def main(argv=None):
     import tempfile
 
     import forcechain as fc
-    from forcechain.solvers.finalize import resolve_backend
+    from forcechain.solvers.linalg import resolve_backend
     rows = []
     print(f"# forcechain {fc.__version__}, back end {resolve_backend()}, python {platform.python_version()}, "
           f"{os.cpu_count()} cores, threads={args.threads or 'default (idle cores)'}", flush=True)

@@ -47,20 +47,9 @@ def _sample(bc, size, seed):
 
 
 def _quiet(method):
-    """Options that silence a method's progress bar, if it has one."""
-    import inspect
-
-    from forcechain.solvers import METHODS
-    try:
-        target = {"ipm": "forcechain.solvers.ipm:solve_ipm"}.get(method)
-        if target:
-            mod, name = target.split(":")
-            func = getattr(__import__(mod, fromlist=[name]), name)
-        else:
-            func = METHODS[method]
-        return {"progress": False} if "progress" in inspect.signature(func).parameters else {}
-    except Exception:  # noqa: BLE001 - a baseline without the option just runs as is
-        return {}
+    """Options that silence a method's progress bar (the front door passes ``progress`` to the methods that have
+    one and ignores it for the others)."""
+    return {"progress": False}
 
 
 def _methods(requested):

@@ -35,3 +35,18 @@ def make_cases(periodic_side: int):
 
 
 CASES, CASE_IDS = make_cases(40)
+
+
+@pytest.fixture(scope="session")
+def highs_solutions():
+    """HiGHS dual simplex on the solver test grid (solver_cases: five BC/shape cases × four loads, seed 7)."""
+    from solver_cases import CASE_IDS as ids, CASES as cases, STRESSES as stresses
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fc.CornerStrutWarning)
+        warnings.simplefilter("ignore", fc.SmallCellWarning)
+        for (bc, make), cid in zip(cases, ids):
+            for k, st in enumerate(stresses):
+                p = fc.assemble(make(7), bc, st)
+                out[cid, k] = fc.solve(p, method="highs-ds").raise_for_status()
+    return out

@@ -164,35 +164,23 @@ def run(key: str, configure) -> list[dict]:
 def _finish_of_a_wrong_set(p, which: str, backend: str = "auto"):
     """The shared finish handed HiGHS's active set less its strongest or weakest contact: the
     exact solve from HiGHS's U leaves a residual, and the mending rounds bring the set back."""
-    from forcechain.solvers.highs import finish
+    from forcechain.solvers.exact import ExactSolver
+    from forcechain.solvers.finish import finish
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     idx = np.nonzero(ref.active)[0]
     drop = idx[np.argmax(ref.force[idx])] if which == "strongest" else idx[np.argmin(ref.force[idx])]
     wrong = ref.active.copy()
     wrong[drop] = False
     f0 = np.where(wrong, ref.force, 0.0)
-    from forcechain.solvers.finalize import ExactSolver
     with ExactSolver(p, backend=backend) as exact:
-        return finish(p, f0, ref.U, "test", 0.0, 0, "test", 1e-8, "test", active=wrong, exact=exact)
+        return finish(p, force=f0, U=ref.U, method="test", version="test", what="test", t0=0.0, iterations=0,
+                      active=wrong, exact=exact)
 
 
-def configure_by_globals(overrides):
-    """The settings of a variant, applied by patching the solver modules' constants (restored on exit)."""
+def configure(overrides):
+    """The settings of a variant, as keywords of the solver (the fields of IPMSettings, lower case)."""
     import contextlib
-
-    from forcechain.solvers import ipm
-
-    @contextlib.contextmanager
-    def ctx():
-        saved = {name: getattr(ipm, name) for name in overrides}
-        try:
-            for name, value in overrides.items():
-                setattr(ipm, name, value)
-            yield {}
-        finally:
-            for name, value in saved.items():
-                setattr(ipm, name, value)
-    return ctx()
+    return contextlib.nullcontext({name.lower(): value for name, value in overrides.items()})
 
 
 if __name__ == "__main__":
@@ -200,7 +188,7 @@ if __name__ == "__main__":
         sys.exit("usage: python tests/solver_regression.py --write")
     out = {}
     for key in keys() + large_keys():
-        out[key] = run(key, configure_by_globals)
+        out[key] = run(key, configure)
         print(key, [(r["iterations"], r["route"], r["n_active"]) for r in out[key]], flush=True)
     RECORD.parent.mkdir(exist_ok=True)
     RECORD.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n", encoding="utf-8")

@@ -15,7 +15,7 @@ EXACT_FIELDS = ("status", "success", "iterations", "n_active", "active_hash", "r
 
 
 def _check(key):
-    got = R.run(key, R.configure_by_globals)
+    got = R.run(key, R.configure)
     want = RECORD[key]
     assert len(got) == len(want)
     for g, w in zip(got, want):

@@ -1,4 +1,5 @@
 """Solutions: certificate, the identities of THEORY.md §5, two HiGHS algorithms, invariances, a hand-solved case."""
+import dataclasses
 import re
 import warnings
 
@@ -7,6 +8,7 @@ import pytest
 
 import forcechain as fc
 from forcechain.mechanics import SQRT3, lambdas_from_strain
+from forcechain.solvers.settings import RepairSettings
 
 from conftest import CASE_IDS, CASES, solve_ok
 
@@ -168,7 +170,7 @@ def test_exact_solve_of_a_set_missing_a_contact_is_least_squares_and_repaired(bc
     """Drop one force-carrying contact from C*: the exact solve says the load is not carried (its forces
     are the least-squares answer, with a residual), and the repair rounds bring back C* exactly."""
     from forcechain.certificate import certify
-    from forcechain.solvers.finalize import exact_on_active_set, repair_rounds
+    from forcechain.solvers.exact import exact_on_active_set, repair_rounds
     ref = solve_ok(make(3), bc)
     p = ref.problem
     idx = np.nonzero(ref.active)[0]
@@ -210,7 +212,7 @@ def test_right_set_with_overlapping_U_is_mended_without_changing_the_set(bc, mak
     along the mechanisms of C*); the repair rounds close those as constraints on U only and certify C* with
     its forces unchanged (3–5 rounds on the five cases)."""
     from forcechain.certificate import certify
-    from forcechain.solvers.finalize import exact_on_active_set, repair_rounds
+    from forcechain.solvers.exact import exact_on_active_set, repair_rounds
     ref = solve_ok(make(4), bc)
     p = ref.problem
     U0 = ref.U + 1e-3 * p.gap_scale * np.random.default_rng(11).standard_normal(p.n_dof)
@@ -267,7 +269,8 @@ def test_repair_rounds_bring_back_a_missing_straight_chain_in_one_round(bc, samp
     residual refitted, so that G_C v = 0). The first round brings back exactly C* (measured on 112×112 cells:
     12 of 12 chains; 1 of 12 by the former ratio test)."""
     from forcechain.certificate import certify
-    from forcechain.solvers import finalize as fz
+    from forcechain.solvers import exact as fz
+    from forcechain.solvers.exact.repair import residual_mechanism
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         p = fc.assemble(sample(), bc, stress)
@@ -284,20 +287,20 @@ def test_repair_rounds_bring_back_a_missing_straight_chain_in_one_round(bc, samp
         np.testing.assert_array_equal(a2, ref.active)
         np.testing.assert_allclose(f2, ref.force, rtol=1e-8, atol=1e-10 * p.force_scale)
     # the mechanism: G_C v = 0 to rounding, and the load does work along it
-    v = fz._residual_mechanism(p, wrong, p.F - p.G.T @ f1)
+    v = residual_mechanism(p, wrong, p.F - p.G.T @ f1)
     Gc = p.G[np.nonzero(wrong)[0]]
     assert np.abs(Gc @ v).max() <= 1e-8 * np.abs(Gc).max() * np.abs(v).max()
     assert p.F @ v > 0
 
 
-def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not_move(monkeypatch):
+def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not_move():
     """Drop a weak structure of 5 contacts of equal force between loaded boundary discs from C* of a pressure
     block: its contacts close first along the residual mechanism, but one by one (1, 2, 4 a round, one of them
     at rate ~0), and until all are back the least-squares residual stays put; the rounds stop after
-    REPAIR_STALLS of them instead of spending their whole budget (each round: one factorisation) when the set
-    is large (REPAIR_STALL_MIN_CONTACTS, lowered here to apply to this block)."""
-    from forcechain.solvers import finalize as fz
-    monkeypatch.setattr(fz, "REPAIR_STALL_MIN_CONTACTS", 0)
+    ``stalls`` of them instead of spending their whole budget (each round: one factorisation) when the set
+    is large (``stall_min_contacts``, lowered here to apply to this block)."""
+    from forcechain.solvers import exact as fz
+    from forcechain.solvers.exact.repair import residual_mechanism
     ref = solve_ok(fc.rectangle(16, 18, seed=3), "pressure")
     p = ref.problem
     idx = np.nonzero(ref.active)[0]
@@ -307,39 +310,38 @@ def test_repair_rounds_give_up_on_a_set_whose_residual_the_added_contacts_do_not
     wrong = ref.active.copy()
     wrong[drop] = False
     f1, U1, _ = fz.exact_on_active_set(p, wrong, ref.U)
-    scale = fz._equilibrium_scale(p)
+    scale = p.equilibrium_scale
 
     def residual(f):
         return float(np.max(np.abs(p.F - p.G.T @ f) / scale))
     r0 = residual(f1)
     assert r0 > 1e-6
-    stalls = fz.REPAIR_STALLS
-    rounds = list(fz.repair_rounds(p, wrong, f1, U1))
-    assert len(rounds) == stalls
-    assert all(abs(residual(f) / r0 - 1) < 1 - fz.REPAIR_PROGRESS for _, f, _, _ in rounds)
-    monkeypatch.setattr(fz, "REPAIR_STALLS", 99)
-    assert len(list(fz.repair_rounds(p, wrong, f1, U1))) > stalls  # the rule is what stopped them
-    monkeypatch.setattr(fz, "REPAIR_STALLS", stalls)
-    monkeypatch.setattr(fz, "REPAIR_STALL_MIN_CONTACTS", p.n_contacts)
-    assert len(list(fz.repair_rounds(p, wrong, f1, U1))) > stalls  # a set this small keeps its whole budget
+    st = RepairSettings(stall_min_contacts=0)
+    rounds = list(fz.repair_rounds(p, wrong, f1, U1, settings=st))
+    assert len(rounds) == st.stalls
+    assert all(abs(residual(f) / r0 - 1) < 1 - st.progress for _, f, _, _ in rounds)
+    patient = dataclasses.replace(st, stalls=99)
+    assert len(list(fz.repair_rounds(p, wrong, f1, U1, settings=patient))) > st.stalls  # the rule stopped them
+    small = RepairSettings(stall_min_contacts=p.n_contacts)
+    assert len(list(fz.repair_rounds(p, wrong, f1, U1, settings=small))) > st.stalls  # a small set keeps its budget
 
 
-def test_repair_rounds_mend_a_set_that_is_within_the_tolerance_but_not_exact(monkeypatch):
+def test_repair_rounds_mend_a_set_that_is_within_the_tolerance_but_not_exact():
     """A set missing its weakest contact carries the load only to the least-squares residual that contact
     leaves. With the carried threshold raised above that residual (as a 3e-9 residual is below the
     certificate's 1e-8), the rounds still add contacts along the residual mechanism, leave out those that
     end without force, and reach C* with its forces; before, such a set was given up at once."""
-    from forcechain.solvers import finalize as fz
+    from forcechain.solvers import exact as fz
     ref = solve_ok(fc.hexagon(9, seed=2), "pressure", (1.0, 0.7, 0.1))
     p = ref.problem
     idx = np.nonzero(ref.active)[0]
     wrong = ref.active.copy()
     wrong[idx[np.argmin(ref.force[idx])]] = False
     f1, U1, _ = fz.exact_on_active_set(p, wrong, ref.U)
-    res = float(np.max(np.abs(p.F - p.G.T @ f1) / fz._equilibrium_scale(p)))
-    assert res > fz.EXACT_RTOL
-    monkeypatch.setattr(fz, "CARRIED_RTOL", 10 * res)
-    hits = [(a, f) for a, f, _, _ in fz.repair_rounds(p, wrong, f1, U1) if np.array_equal(a, ref.active)]
+    res = float(np.max(np.abs(p.F - p.G.T @ f1) / p.equilibrium_scale))
+    assert res > RepairSettings().exact_rtol
+    loose = RepairSettings(carried_rtol=10 * res)
+    hits = [(a, f) for a, f, _, _ in fz.repair_rounds(p, wrong, f1, U1, settings=loose) if np.array_equal(a, ref.active)]
     assert hits, "the rounds never reached C*"
     np.testing.assert_allclose(hits[0][1], ref.force, rtol=1e-9, atol=1e-11 * p.force_scale)
 
@@ -360,14 +362,15 @@ def test_a_certified_set_leaves_out_its_closed_contacts_without_force(bc, sample
     which opens none of its other contacts): the exact solve keeps U, the three carry no force (nothing
     else holds a rattler), and the certified solution has C* as its active set, HiGHS's forces, and says
     how many contacts it left out. Before, the three stayed in the active set with forces ~1e-19 f_s."""
-    from forcechain.solvers.highs import finish
+    from forcechain.solvers.finish import finish
     ref = solve_ok(sample, bc)
     p = ref.problem
     U0, extra = _close_rattler_contacts(p, ref.active, ref.U)
     assert np.abs((p.h0 - p.G @ U0)[extra]).max() < 1e-12 * p.gap_scale and (p.h0 - p.G @ U0).min() > -1e-12 * p.gap_scale
     wrong = ref.active.copy()
     wrong[extra] = True
-    sol = finish(p, ref.force, U0, "test", 0.0, 0, "test", 1e-8, "test", active=wrong)
+    sol = finish(p, force=ref.force, U=U0, method="test", version="test", what="test", t0=0.0, iterations=0,
+                 active=wrong)
     assert sol.success, sol.message
     assert "3 closed contact(s) without force left out" in sol.message
     np.testing.assert_array_equal(sol.active, ref.active)
@@ -400,7 +403,7 @@ def test_a_mended_set_leaves_out_its_closed_contacts_without_force_in_the_same_r
     any other closed contact without force) left out in that round (before, a round result holding contacts
     without force was skipped, and a later round had to drop them). The status hook of the shared ending hears
     of the exact solve and of the mending."""
-    from forcechain.solvers.highs import finish
+    from forcechain.solvers.finish import finish
     ref = solve_ok(sample, bc)
     p = ref.problem
     U0, extra = _close_rattler_contacts(p, ref.active, ref.U)
@@ -409,7 +412,8 @@ def test_a_mended_set_leaves_out_its_closed_contacts_without_force_in_the_same_r
     wrong[idx[np.argmax(ref.force[idx])]] = False
     wrong[extra] = True
     status = []
-    sol = finish(p, ref.force, U0, "test", 0.0, 0, "test", 1e-8, "test", active=wrong, report=status.append)
+    sol = finish(p, force=ref.force, U=U0, method="test", version="test", what="test", t0=0.0, iterations=0,
+                 active=wrong, report=status.append)
     assert sol.success, sol.message
     left = re.search(r"mended in \d+ round\(s\) \((\d+) closed contact\(s\) without force left out\)", sol.message)
     assert left and int(left.group(1)) >= 3, sol.message
@@ -423,20 +427,21 @@ def test_a_finish_on_a_budget_starts_no_mending_round_once_it_is_spent():
     """The same wrong set (C* of a walls hexagon without its strongest contact) certified three ways: without a
     budget the mending rounds bring back C*; with a budget of 0 s no round is run and the result is marked
     failed, with a message that says why; with a generous budget the rounds run as without one."""
-    from forcechain.solvers.highs import finish
+    from forcechain.solvers.finish import finish
     ref = solve_ok(fc.hexagon(8, seed=4), "walls")
     p = ref.problem
     idx = np.nonzero(ref.active)[0]
     wrong = ref.active.copy()
     wrong[idx[np.argmax(ref.force[idx])]] = False
-    args = (p, np.where(wrong, ref.force, 0.0), ref.U, "test", 0.0, 0, "test", 1e-8, "test")
+    args = dict(force=np.where(wrong, ref.force, 0.0), U=ref.U, method="test", version="test", what="test", t0=0.0,
+                iterations=0)
     status = []
-    spent = finish(*args, active=wrong, budget=0.0, report=status.append)
+    spent = finish(p, **args, active=wrong, budget=0.0, report=status.append)
     assert not spent.success and spent.status == "failed"
     assert "mending stopped after 0 round(s), its budget of 0 s spent" in spent.message
     assert status == [f"exact solve on {int(wrong.sum())} contacts"]
     for budget in (None, 1e6):
-        sol = finish(*args, active=wrong, budget=budget)
+        sol = finish(p, **args, active=wrong, budget=budget)
         assert sol.success and "mended in" in sol.message, sol.message
         np.testing.assert_array_equal(sol.active, ref.active)
 
@@ -447,19 +452,19 @@ def test_a_finish_on_a_budget_starts_no_mending_round_once_it_is_spent():
     ("pressure", fc.hexagon(9, seed=2), (1.0, 0.7, 0.1)),
 ], ids=["periodic", "walls-hexagon", "pressure-hexagon"])
 def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_is_not_carried_to_rounding(
-        monkeypatch, bc, sample, stress):
+        bc, sample, stress):
     """The state the 10⁶-disc interior point's set reached: C carries the load within the tolerance but not to
     rounding, some of its contacts carry no force, and U overlaps open contacts. Here C* plus six contacts
     from a held disc to a rattler (one per rattler: no force, no self-stress), solved from U off by 1e-3 h_s,
-    with EXACT_RTOL at 0 so that rounding counts as "not exact" (at 10⁶ the residual stayed at 5e-9). The
+    with exact_rtol at 0 so that rounding counts as "not exact" (at 10⁶ the residual stayed at 5e-9). The
     forceless contacts must leave C with the forces kept, and the overlaps be closed on U alone; swapping them
     for the overlapping contacts instead cycled (8–180 contacts without force in every round, never
     certified). The pressure hexagon also needs a close round that, when those closed before close a
     self-stress with C, closes the present overlaps alone."""
     from forcechain.certificate import certify
     from forcechain.solution import ACTIVE_RTOL
-    from forcechain.solvers import finalize as fz
-    monkeypatch.setattr(fz, "EXACT_RTOL", 0.0)
+    from forcechain.solvers import exact as fz
+    strict = RepairSettings(exact_rtol=0.0)
     ref = solve_ok(sample, bc, stress)
     p = ref.problem
     ci, cj = p.contact_i, p.contact_j
@@ -474,7 +479,7 @@ def test_repair_rounds_drop_forceless_contacts_and_close_overlaps_when_the_load_
     f1, U1, _ = fz.exact_on_active_set(p, wrong, U0)
     assert np.all(np.abs(f1[extra]) <= ACTIVE_RTOL * p.force_scale)
     kept = np.where(wrong & ~ref.active, 0.0, f1)
-    for a2, f2, U2, msg2 in fz.repair_rounds(p, wrong, f1, U1):
+    for a2, f2, U2, msg2 in fz.repair_rounds(p, wrong, f1, U1, settings=strict):
         np.testing.assert_array_equal(a2, ref.active)  # every round: C*, no contact swapped in
         np.testing.assert_array_equal(f2, kept)  # and the forces as they were
         if certify(p, f2, U2, a2).ok:

@@ -17,6 +17,7 @@ import pytest
 import forcechain as fc
 from forcechain.errors import InputError, SolverError
 from forcechain.solvers import viscous as V
+from forcechain.solvers.linalg import cholmod_available, pardiso_available
 
 STRESSES = [(1.0, 1.0, 0.0), (1.2, 0.9, 0.1), (1.5, 0.8, -0.2)]
 
@@ -263,9 +264,9 @@ def test_lubrication_law_one_over_h_converges_on_a_small_cell():
 
 def _backends():
     out = ["superlu"]
-    if V._cholmod_available():
+    if cholmod_available():
         out.append("cholmod")
-    if V._pardiso_available():
+    if pardiso_available():
         out.append("pardiso")
     return out
 

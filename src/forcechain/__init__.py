@@ -4,12 +4,7 @@ Data flow: :mod:`lattice` (Sample) → :mod:`boundary` (BC as data) →
 :mod:`problem` (assemble G, h0, F) → :mod:`solvers` (solve, method=) →
 :mod:`certificate` → :mod:`solution` (Solution) → analysis, campaigns, CLI.
 """
-from importlib.metadata import PackageNotFoundError, version as _v
-
-try:
-    __version__ = _v("forcechain")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+unknown"
+from .version import __version__
 
 from . import io  # noqa: F401  (HDF5 files: forcechain.io.write_solution, load_solution)
 from .boundary import Periodic, PressureBoundary, RigidWalls, boundary_from_name
@@ -21,8 +16,9 @@ from .mechanics import (check_sustainable, direction_forces_from_stress, strain_
                         stress_from_direction_forces)
 from .problem import Problem, assemble
 from .solution import Solution
-from .solvers import available_methods, solve
-from .solvers.ipm import biaxial_stresses, solve_load_sweep
+from .solvers import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
+                      ViscousSettings, available_methods, solve)
+from .solvers.sweep import biaxial_stresses, solve_load_sweep
 
 
 def equilibrium(sample, bc="periodic", stress=(1.0, 1.0, 0.0), method="auto", **options):
@@ -38,4 +34,6 @@ __all__ = [
     "stress_from_direction_forces", "strain_from_lambdas",
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
+    "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "PardisoSettings",
+    "SweepSettings",
 ]

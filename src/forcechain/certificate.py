@@ -107,7 +107,7 @@ def certify(problem, force, U, active, tol: float = CERTIFICATE_TOL,
     """Compute the certificate of (force, U) for ``problem``.
 
     ``self_stress_free`` may be passed by a caller that has already proved it
-    (a nonsingular bordered factorisation, see :mod:`forcechain.solvers.finalize`);
+    (a nonsingular bordered factorisation, see :mod:`forcechain.solvers.exact`);
     otherwise it is tested densely for small active sets and left None above.
     """
     f = np.asarray(force, dtype=np.float64)

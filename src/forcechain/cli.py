@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from . import __version__
+from .version import __version__
 from .errors import ForceChainError, InputError
 
 EXIT_UNCERTIFIED = 1

@@ -10,6 +10,7 @@ the discs in disc order (x before y), then ε11, ε22, ε12.
 """
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 
@@ -80,6 +81,17 @@ class Problem:
         """Typical gap: the mean of h0 (a ᾱ/2 for uniform δ)."""
         m = float(np.mean(self.h0))
         return m if m > 0 else 1.0
+
+    @functools.cached_property
+    def equilibrium_scale(self) -> np.ndarray:
+        """(m,) the scale of each equation of ``Gᵀ f = F``: f_s on the disc rows, max |F_ε| on the strain rows.
+        The certificate, the exact solve and the interior point measure the equilibrium residual by it."""
+        scale = np.full(self.n_dof, self.force_scale)
+        ns = self.n_strain
+        if ns:
+            scale[-ns:] = max(float(np.abs(self.F[-ns:]).max()), 1e-300)
+        scale.setflags(write=False)
+        return scale
 
     @property
     def direction_counts(self) -> np.ndarray:

@@ -158,12 +158,12 @@ def cluster(workers: int | None = None, scheduler: str | None = None, progress: 
 
 
 def _worker_version():
-    from forcechain import __version__
+    from forcechain.version import __version__
     return __version__
 
 
 def _check_versions(client, progress):
-    from .. import __version__
+    from ..version import __version__
     try:
         versions = client.run(_worker_version)
     except Exception:  # noqa: BLE001 - a worker without forcechain fails its tasks with a clear error anyway

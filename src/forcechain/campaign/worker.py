@@ -57,7 +57,7 @@ def task_inputs(task: Task) -> dict:
 
 def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -> dict:
     """One summary row (:data:`ROW_COLUMNS`) from a task and its solution."""
-    from .. import __version__
+    from ..version import __version__
     p = sol.problem
     cert = sol.certificate
     iso = cert.isostaticity

@@ -4,59 +4,69 @@ Each method receives the same :class:`~forcechain.problem.Problem` and returns
 the same :class:`~forcechain.solution.Solution`, certified by
 :func:`forcechain.certificate.certify`; an uncertified result has
 ``status == "failed"`` and ``success == False``.
+
+Layout (data flow one way, top to bottom)::
+
+    solve (this module), sweep.solve_load_sweep
+      ├ highs.solve_highs        HiGHS simplex / IPM
+      ├ ipm.solve_ipm            the structure-aware interior point (state, step, matrices, policy, driver)
+      └ viscous.solve_viscous    the paper's lubricated dynamics (init / step + driver)
+            │ every method ends in
+            ▼
+      finish.finish              active set by force, exact solve, mending, certificate
+            ▼
+      exact/                     ExactSolver (bordered LDLᵀ, Gram, SuperLU; Schur updates), repair_rounds
+            ▼
+      linalg/                    PARDISO binding, factor back ends, NormalEquations, pcg / cgls
+      settings                   the frozen settings objects of all of the above
 """
 from __future__ import annotations
 
-import inspect
+import dataclasses
 from functools import partial
 
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
 from .highs import solve_highs
+from .settings import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
+                       ViscousSettings)
 
-
-_highs_ds = partial(solve_highs, algorithm="simplex", method_name="highs-ds")
-_highs_ipm = partial(solve_highs, algorithm="ipm", method_name="highs-ipm")
-
-
-def _viscous(problem, **kw):
-    from .viscous import solve_viscous  # the paper's lubricated dynamics (issue 3)
-    return solve_viscous(problem, **kw)
+__all__ = ["solve", "available_methods", "METHODS", "IPMSettings", "HighsSettings", "ViscousSettings",
+           "ExactSettings", "RepairSettings", "PardisoSettings", "SweepSettings"]
 
 
 def _ipm(problem, **kw):
-    from .ipm import solve_ipm  # the structure-aware interior-point solver (issue 4)
+    from .ipm import solve_ipm
     return solve_ipm(problem, **kw)
 
 
-#: name → callable(problem, tol=..., **options) -> Solution
+def _viscous(problem, **kw):
+    from .viscous import solve_viscous
+    return solve_viscous(problem, **kw)
+
+
+#: name → (callable(problem, tol=..., settings=..., **options) -> Solution, its settings class, takes progress)
 METHODS = {
-    "highs": _highs_ds,
-    "highs-ds": _highs_ds,
-    "highs-ipm": _highs_ipm,
-    "viscous": _viscous,
-    "ipm": _ipm,
+    "highs": (partial(solve_highs, algorithm="simplex", method_name="highs-ds"), HighsSettings, False),
+    "highs-ds": (partial(solve_highs, algorithm="simplex", method_name="highs-ds"), HighsSettings, False),
+    "highs-ipm": (partial(solve_highs, algorithm="ipm", method_name="highs-ipm"), HighsSettings, False),
+    "viscous": (_viscous, ViscousSettings, True),
+    "ipm": (_ipm, IPMSettings, True),
 }
 
-#: What ``method="auto"`` resolves to (the structure-aware interior point, issue 4); if its
-#: certificate fails, "auto" falls back to AUTO_FALLBACK and says so in the message.
+#: What ``method="auto"`` resolves to; if its certificate fails, "auto" falls back to AUTO_FALLBACK and says so.
 DEFAULT_METHOD = "ipm"
 AUTO_FALLBACK = "highs-ds"
-#: Below this many contacts "auto" goes straight to AUTO_FALLBACK, which is faster there
-#: (measured: the two cross near 600–1000 contacts; benchmarks/bench_solvers.py).
+#: Below this many contacts "auto" goes straight to AUTO_FALLBACK, which is faster there (the two cross near
+#: 600–1000 contacts; docs/benchmarks.md, "auto_ipm_min_contacts").
 AUTO_IPM_MIN_CONTACTS = 1000
-
-
-def register(name: str, func) -> None:
-    """Add a method to the front door (used by the solver modules)."""
-    METHODS[name] = func
 
 
 def available_methods() -> list[str]:
     return ["auto", *METHODS]
 
 
-def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, progress=None, **options):
+def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settings=None, progress=None, **options):
     """Solve ``problem`` with ``method`` and return a certified :class:`Solution`.
 
     Parameters
@@ -66,35 +76,27 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, progre
         (HiGHS below AUTO_IPM_MIN_CONTACTS contacts), falling back to HiGHS dual simplex when
         the ipm certificate fails (the message says so).
     tol : tolerance of every relative certificate residual.
+    settings : the method's frozen settings (:class:`IPMSettings`, :class:`HighsSettings`,
+        :class:`ViscousSettings`); None: the defaults.
     progress : True, False or None (a bar once a solve takes a few seconds), passed to the methods
         that report progress (ipm, viscous) and ignored by the others (HiGHS prints nothing).
-    options : method-specific keywords (an unknown keyword is an error).
+    options : fields of the method's settings as keywords (an unknown keyword is an error).
     """
     name = DEFAULT_METHOD if method == "auto" else method
-    if method == "auto" and not options and problem.n_contacts < AUTO_IPM_MIN_CONTACTS:
+    if method == "auto" and not options and settings is None and problem.n_contacts < AUTO_IPM_MIN_CONTACTS:
         name = AUTO_FALLBACK
     try:
-        func = METHODS[name]
+        func, kind, reports = METHODS[name]
     except KeyError:
         raise InputError(f"method {method!r} is unknown: use one of {', '.join(available_methods())}") from None
-    target = {"viscous": "solve_viscous", "ipm": "solve_ipm"}.get(name)
-    sig_func = func
-    if target is not None:
-        import importlib
-        try:
-            sig_func = getattr(importlib.import_module(f".{name}", __name__), target)
-        except ImportError as exc:
-            raise InputError(f"method {name!r} is not available in this installation ({exc})") from None
-    try:
-        inspect.signature(sig_func).bind(problem, tol=tol, **options)
-    except TypeError as exc:
-        raise InputError(f"method {name!r} does not take these options {sorted(options)}: {exc}") from None
-    if progress is not None and "progress" in inspect.signature(sig_func).parameters:
+    if settings is not None and not isinstance(settings, kind):
+        raise InputError(f"settings of type {type(settings).__name__} are not for method {name!r}: "
+                         f"give a {kind.__name__}")
+    if reports and progress is not None:
         options = {**options, "progress": progress}
-    sol = func(problem, tol=tol, **options)
+    sol = func(problem, tol=tol, settings=settings, **options)
     if method == "auto" and name != AUTO_FALLBACK and not sol.success:
-        import dataclasses
-        fb = METHODS[AUTO_FALLBACK](problem, tol=tol)
+        fb = METHODS[AUTO_FALLBACK][0](problem, tol=tol)
         return dataclasses.replace(
             fb, message=f"auto: {name} not certified ({sol.message}); fell back to {AUTO_FALLBACK}: {fb.message}",
             solve_seconds=sol.solve_seconds + fb.solve_seconds)

@@ -63,9 +63,10 @@ touches ε). With three dense columns a fill-reducing ordering simply puts
 them last and the sparse Cholesky of the full matrix costs the same as that of
 the disc block alone (measured: 0.27 s vs 0.26 s at n = 6 400 with CHOLMOD),
 so no Schur complement is needed. The pattern of K is fixed: its values are
-one sparse product ``K.data = M ξ`` per step (M is built once), and with MKL
+one sparse product ``K.data = P ξ`` per step (the interior point's
+:class:`~forcechain.solvers.linalg.NormalEquations`, built once), and with MKL
 PARDISO the ordering and symbolic analysis are done once. Back ends: PARDISO
-(through :mod:`forcechain.solvers.finalize`), CHOLMOD (``cholespy``, the
+(through :mod:`forcechain.solvers.linalg`), CHOLMOD (``cholespy``, the
 ``fast`` extra), SuperLU (scipy, always there).
 
 Regularisation. With every h > 0 and the rigid motions pinned, G has full
@@ -88,7 +89,7 @@ The closing set is read by force, never by gap (some contacts end nearly
 closed with no force): ``S = {l : f_l > force_rtol · f_s}``. When the relative
 power ``P Δt / W`` (the fraction by which the last step increased the work)
 is below ``power_rtol`` and S has not changed over ``window`` steps, the
-driver hands S to :func:`forcechain.solvers.highs.finish`: the exact
+driver hands S to :func:`forcechain.solvers.finish.finish`: the exact
 equilibrium on S and the certificate of THEORY.md §2. A certified answer is
 returned; otherwise the dynamics goes on (the force threshold is lowered
 tenfold, in case the answer has forces below it) and the exact solve is tried
@@ -105,23 +106,21 @@ import weakref
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError, SolverError
 from ..solution import ACTIVE_RTOL, Solution
+from .exact import ExactSolver
+from .finish import finish
+from .linalg import NormalEquations, resolve_backend
+from .settings import XI_LAWS, ViscousSettings, with_options
 
-#: Accepted ξ laws → exponent p of ξ(h) = η a (a/h)^p.
-XI_LAWS = {"1/h": 1.0, "1/h^1.5": 1.5, "1/h^2": 2.0}
 
 #: A gap below this fraction of mean(h0) counts as "nearly closed" in the trajectory record.
 NEARLY_CLOSED_RTOL = 1e-4
 
 #: Linear-algebra back ends accepted by ``backend=``.
-BACKENDS = ("auto", "pardiso", "cholmod", "superlu")
-
-_MAX_REGULARIZATION = 1e-7
+VISCOUS_BACKENDS = ("auto", "pardiso", "cholmod", "superlu")
 
 
 # --------------------------------------------------------------------------- state
@@ -173,126 +172,45 @@ class ViscousState:
 # --------------------------------------------------------------------------- the velocity solve
 
 class _Operator:
-    """Fixed-pattern assembly of K = Gᵀ Ξ G (upper triangle) and its factorisation."""
+    """The viscous velocity system ``(K + μ diag K) U̇ = F``, K = Gᵀ Ξ G, on the shared normal matrix
+    (:class:`~forcechain.solvers.linalg.NormalEquations`: the pattern, the map Ξ → K and the analysis once)."""
 
-    def __init__(self, problem, backend: str):
-        G = problem.G.tocsr()
-        G.sort_indices()
-        self.G = G
-        self.GT = G.T.tocsr()
-        N, m = G.shape
-        lens = np.diff(G.indptr)
-        r = int(lens.max(initial=0))
-        # pad every row to r entries: (N, r) columns and values (column −1 where padded)
-        pos = np.arange(r)[None, :]
-        valid = pos < lens[:, None]
-        take = np.minimum(G.indptr[:-1, None] + pos, max(G.nnz - 1, 0))
-        cols = np.where(valid, G.indices[take], -1)
-        vals = np.where(valid, G.data[take], 0.0)
-        a, b = np.triu_indices(r)
-        ca, cb = cols[:, a], cols[:, b]
-        ok = (ca >= 0) & (cb >= 0)
-        row = np.minimum(ca, cb)[ok]
-        col = np.maximum(ca, cb)[ok]
-        prod = (vals[:, a] * vals[:, b])[ok]
-        contact = np.broadcast_to(np.arange(N)[:, None], ca.shape)[ok]
-        # K_ij = Σ_l ξ_l G_li G_lj: each contact adds ξ_l G_li G_lj to the upper-triangle entry (i ≤ j)
-        key = row.astype(np.int64) * m + col
-        ukey, inv = np.unique(key, return_inverse=True)
-        self.upper = sp.csr_matrix((np.zeros(ukey.size), (ukey // m, ukey % m)), shape=(m, m))
-        self.upper.sort_indices()
-        # ukey is sorted by (row, col), which is the CSR order
-        self.M = sp.csr_matrix((prod, (inv, contact)), shape=(ukey.size, N))
-        self.diag_pos = np.nonzero((ukey // m) == (ukey % m))[0]
-        if self.diag_pos.size != m:
-            raise SolverError(f"K = GᵀΞG has {m - self.diag_pos.size} empty rows: a degree of freedom touches no contact")
-        self.m = m
-        self.backend = _resolve_backend(backend)
-        self._factor = None
-        self.n_factorizations = 0
+    def __init__(self, problem, backend: str, settings: ViscousSettings):
+        self.ne = NormalEquations(problem, backend, pardiso=settings.pardiso)
+        self.G, self.GT = problem.G, problem.G.T.tocsr()
+        self.backend = self.ne.backend
+        self.max_regularization = settings.max_regularization
+
+    @property
+    def n_factorizations(self) -> int:
+        return self.ne.n_factorizations
 
     def free(self) -> None:
-        if self._factor is not None:
-            self._factor.free()
-            self._factor = None
+        self.ne.free()
 
     def solve(self, xi, rhs, mu):
         """Solve (K + μ diag K) x = rhs with K = Gᵀ diag(xi) G; returns (x, μ used)."""
-        data = self.M @ xi
-        d = data[self.diag_pos].copy()
+        ne, top = self.ne, self.max_regularization
+        data = ne.assemble(xi)
+        diag = ne.diagonal_positions
+        d = data[diag].copy()
         while True:
             vals = data.copy()
-            vals[self.diag_pos] += mu * d
+            vals[diag] += mu * d
             try:
-                x = self._solve_values(vals, rhs)
+                ne.factor_values(vals)
+                x = ne.solve_regularised(rhs)
             except (ValueError, RuntimeError) as exc:  # not positive definite: raise μ
-                if mu >= _MAX_REGULARIZATION:
+                if mu >= top:
                     raise SolverError(f"velocity system not positive definite even with regularization {mu:g} ({exc})") from None
                 mu = mu * 100.0 if mu > 0 else 1e-15
                 continue
             # K is positive definite, so F·K⁻¹F > 0: anything else is a broken factorisation
             if np.all(np.isfinite(x)) and float(rhs @ x) > 0:
                 return x, mu
-            if mu >= _MAX_REGULARIZATION:
+            if mu >= top:
                 raise SolverError(f"velocity system gave a non-descent or non-finite velocity even with regularization {mu:g}")
             mu = mu * 100.0 if mu > 0 else 1e-15
-
-    def _solve_values(self, vals, rhs):
-        self.n_factorizations += 1
-        U = self.upper
-        if self.backend == "pardiso":
-            from .finalize import symmetric_factor
-            if self._factor is None:
-                up = U.copy()
-                up.data = vals
-                self._factor = symmetric_factor(up, 2, "pardiso")
-            self._factor.factor(vals)
-            return self._factor.solve(rhs)
-        if self.backend == "cholmod":
-            import cholespy
-            # the CSR of the upper triangle is the CSC of the lower one
-            fac = cholespy.CholeskySolverD(self.m, U.indptr.astype(np.int32), U.indices.astype(np.int32),
-                                           np.ascontiguousarray(vals), cholespy.MatrixType.CSC)
-            x = np.zeros_like(rhs)
-            fac.solve(np.ascontiguousarray(rhs), x)
-            return x
-        up = sp.csr_matrix((vals, U.indices, U.indptr), shape=U.shape)
-        full = (up + sp.triu(up, k=1).T).tocsc()
-        lu = spla.splu(full, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        return lu.solve(rhs)
-
-
-def _pardiso_available() -> bool:
-    try:
-        from .finalize import pardiso_available, symmetric_factor  # noqa: F401 - shared factorisation layer
-    except ImportError:
-        return False
-    try:
-        return bool(pardiso_available())
-    except Exception:  # noqa: BLE001 - a broken MKL install means "not available"
-        return False
-
-
-def _cholmod_available() -> bool:
-    try:
-        import cholespy  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def _resolve_backend(backend: str) -> str:
-    if backend not in BACKENDS:
-        raise InputError(f"backend {backend!r} is unknown for viscous: use one of {', '.join(BACKENDS)}")
-    if backend == "auto":
-        if _pardiso_available():
-            return "pardiso"
-        return "cholmod" if _cholmod_available() else "superlu"
-    if backend == "pardiso" and not _pardiso_available():
-        raise InputError("backend 'pardiso' is not available (pip install mkl): use backend='cholmod' or 'superlu'")
-    if backend == "cholmod" and not _cholmod_available():
-        raise InputError("backend 'cholmod' is not available (pip install cholespy, the 'fast' extra): use backend='superlu'")
-    return backend
 
 
 _OPERATORS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -307,19 +225,13 @@ def release(problem) -> None:
         op.free()
 
 
-def _operator(problem, backend: str) -> _Operator:
+def _operator(problem, settings: ViscousSettings) -> _Operator:
     """The cached fixed-pattern operator of ``problem`` (built on first use)."""
-    name = _resolve_backend(backend)
+    name = resolve_backend(settings.backend, VISCOUS_BACKENDS, " for viscous")
     ops = _OPERATORS.setdefault(problem, {})
     if name not in ops:
-        ops[name] = _Operator(problem, name)
+        ops[name] = _Operator(problem, name, settings)
     return ops[name]
-
-
-def _law(xi) -> tuple[str, float]:
-    if xi not in XI_LAWS:
-        raise InputError(f"xi {xi!r} is unknown: use one of {', '.join(repr(k) for k in XI_LAWS)}")
-    return xi, XI_LAWS[xi]
 
 
 def _velocities(problem, op, gap, exponent, cutoff, mu):
@@ -348,56 +260,46 @@ def _velocities(problem, op, gap, exponent, cutoff, mu):
 
 # --------------------------------------------------------------------------- init / step
 
-def init(problem, *, xi: str = "1/h^2", gap_cutoff: float = 1e-12, regularization: float = 1e-15,
-         backend: str = "auto") -> ViscousState:
+def init(problem, settings: ViscousSettings | None = None, **options) -> ViscousState:
     """The undeformed state (U = 0, h = h0) and its velocities.
 
-    Parameters
-    ----------
-    problem : Problem from :func:`forcechain.assemble`.
-    xi : ξ law, one of :data:`XI_LAWS` (``"1/h"``, ``"1/h^1.5"``, ``"1/h^2"``).
-    gap_cutoff : lubrication cut-off h_c as a fraction of mean(h0).
-    regularization : initial μ of the solve ``(K + μ diag K) U̇ = F``.
-    backend : "auto", "pardiso", "cholmod" or "superlu".
+    ``settings``: :class:`~forcechain.solvers.settings.ViscousSettings` (or its fields as keywords): here
+    ``xi`` (the ξ law, one of :data:`XI_LAWS`), ``gap_cutoff`` (h_c as a fraction of mean(h0)),
+    ``regularization`` (the initial μ of ``(K + μ diag K) U̇ = F``) and ``backend``.
     """
-    name, p = _law(xi)
-    if not (np.isfinite(gap_cutoff) and 0.0 < gap_cutoff < 1.0):
-        raise InputError(f"gap_cutoff = {gap_cutoff!r} must be in (0, 1) (a fraction of the mean gap), e.g. 1e-12")
-    if not (np.isfinite(regularization) and 0.0 <= regularization <= _MAX_REGULARIZATION):
-        raise InputError(f"regularization = {regularization!r} must be in [0, {_MAX_REGULARIZATION:g}], e.g. 1e-15")
-    op = _operator(problem, backend)
-    cutoff = gap_cutoff * problem.gap_scale
+    st = with_options(settings or ViscousSettings(), options, "viscous")
+    p = XI_LAWS[st.xi]
+    op = _operator(problem, st)
+    cutoff = st.gap_cutoff * problem.gap_scale
     gap = np.array(problem.h0, dtype=np.float64)
     U = np.zeros(problem.n_dof)
-    v, du, f, P, bal, mu = _velocities(problem, op, gap, p, cutoff, regularization)
-    return _freeze(ViscousState(0, 0.0, 0.0, U, gap, v, du, f, 0.0, P, np.inf, bal, mu, name, p, cutoff))
+    v, du, f, P, bal, mu = _velocities(problem, op, gap, p, cutoff, st.regularization)
+    return _freeze(ViscousState(0, 0.0, 0.0, U, gap, v, du, f, 0.0, P, np.inf, bal, mu, st.xi, p, cutoff))
 
 
-def step(problem, state: ViscousState, *, theta: float = 2 / 3, max_growth: float = 10.0,
-         backend: str = "auto") -> ViscousState:
+def step(problem, state: ViscousState, settings: ViscousSettings | None = None, **options) -> ViscousState:
     """Advance ``state`` by one explicit step and return the new state with its velocities.
 
     Δt is the largest step that closes no gap by more than the fraction ``theta``
     (gaps below the cut-off count as h_c), at most ``max_growth`` times the last
-    one; then ``U ← U + Δt U̇``, ``h ← h − Δt G U̇``, and the velocity system is
-    solved at the new gaps. Raises :class:`~forcechain.errors.SolverError` when no
+    one (both fields of ``settings``, or keywords); then ``U ← U + Δt U̇``, ``h ← h − Δt G U̇``, and the
+    velocity system is solved at the new gaps. Raises :class:`~forcechain.errors.SolverError` when no
     contact closes on the first step (the load cannot be carried: P1 unbounded).
     """
-    _check_theta(theta)
-    if not (np.isfinite(max_growth) and max_growth > 1.0):
-        raise InputError(f"max_growth = {max_growth!r} must be > 1, e.g. 10")
-    op = _operator(problem, backend)
+    st = with_options(settings or ViscousSettings(), options, "viscous")
+    op = _operator(problem, st)
     du = state.closing_rate
     rate = du / np.maximum(state.gap, state.gap_cutoff)
     rmax = float(rate.max(initial=0.0))
     if rmax > 0:
-        dt = theta / rmax
+        dt = st.theta / rmax
         if state.dt > 0:
-            dt = min(dt, max_growth * state.dt)
+            dt = min(dt, st.max_growth * state.dt)
     elif state.dt > 0:
-        dt = max_growth * state.dt
+        dt = st.max_growth * state.dt
     else:
-        raise SolverError("no contact closes under the load: the viscous flow opens every gap (P1 unbounded); check the stress against eq. 11")
+        raise SolverError("no contact closes under the load: the viscous flow opens every gap (P1 unbounded); check "
+                          "the stress against eq. 11")
     dU = dt * state.velocity
     gap = state.gap - dt * du
     U = state.U + dU
@@ -416,105 +318,89 @@ def _freeze(state: ViscousState) -> ViscousState:
     return state
 
 
-def _check_theta(theta):
-    if not (np.isfinite(theta) and 0.0 < theta < 1.0):
-        raise InputError(f"theta = {theta!r} must be in (0, 1): the largest fraction by which a gap may shrink in one step, e.g. 2/3")
-
-
 # --------------------------------------------------------------------------- driver
 
-#: A contact leaves the closing set when its force fell by more than this factor in one step.
-FORCE_DECAY = 0.5
-
-
-def _closing(force, prev_force, force_scale, force_rtol):
-    """The closing set, by force: ``f > force_rtol·f_s`` and not collapsing (``f ≥ FORCE_DECAY·f_prev``).
+def _closing(force, prev_force, force_scale, force_rtol, decay):
+    """The closing set, by force: ``f > force_rtol·f_s`` and not collapsing (``f ≥ decay·f_prev``).
 
     Forces on C* converge to f* > 0, forces on the other contacts die away (by
     about (1 − θ)^p per step once the closing set is clear), so a contact whose
     force still drops fast is on its way out, even while above the threshold.
     """
-    return (force > force_rtol * force_scale) & (force >= FORCE_DECAY * prev_force)
+    return (force > force_rtol * force_scale) & (force >= decay * prev_force)
+
 
 _TRAJECTORY_FIELDS = ("step", "time", "dt", "work", "power", "relative_power", "n_closing",
                       "n_nearly_closed", "min_gap", "force_balance")
 
 
-def solve_viscous(problem, *, tol: float = CERTIFICATE_TOL, xi: str = "1/h^2", theta: float = 2 / 3,
-                  max_steps: int = 1000, power_rtol: float = 1e-8, force_rtol: float = 1e-6,
-                  window: int = 3, max_growth: float = 10.0, gap_cutoff: float = 1e-12,
-                  regularization: float = 1e-15, backend: str = "auto", record: bool = False,
-                  progress: bool | None = None) -> Solution:
-    """Relax ``problem`` by the lubricated viscous dynamics and return a certified :class:`Solution`.
+class _Record:
+    """The trajectory of a run (``ViscousSettings.record``): one row per state from init on."""
 
-    Parameters
-    ----------
-    problem : Problem from :func:`forcechain.assemble` (any boundary condition).
-    tol : tolerance of every relative certificate residual.
-    xi : ξ law: ``"1/h^2"`` (affine-scaling flow, fast), ``"1/h^1.5"`` or ``"1/h"``
-        (lubrication between spheres: physically the paper's, but slow, see
-        docs/benchmarks.md).
-    theta : largest fraction by which any gap may shrink in one step (0 < θ < 1).
-    max_steps : steps before giving up (the result is then "failed" unless it certifies).
-    power_rtol : the exact solve is tried once the last step increased the work
-        by less than this fraction (``P Δt / W``) ...
-    force_rtol : ... and the closing set ``{f > force_rtol · f_s}`` has not changed ...
-    window : ... over this many steps.
-    max_growth : largest ratio of two successive steps.
-    gap_cutoff : lubrication cut-off h_c as a fraction of mean(h0).
-    regularization : initial μ in ``(K + μ diag K) U̇ = F``.
-    backend : linear algebra, "auto", "pardiso", "cholmod" or "superlu".
-    record : keep the trajectory in ``Solution.trajectory`` (dict of 1-D arrays, one
-        entry per state from init on: step, time [T], dt [T], work [force·length],
-        power [force·length/T], relative_power, n_closing (by force), n_nearly_closed
-        (gap < 1e-4 mean(h0)), min_gap [length], force_balance).
-    progress : tqdm bar on stderr (step, time, power, closing contacts); None shows it
-        only on a terminal, False never.
+    def __init__(self, on: bool, gap_scale: float):
+        self.rows = [] if on else None
+        self.gap_scale = gap_scale
 
-    ``Solution.iterations`` is the number of steps; ``Solution.message`` says how
-    many exact solves were tried.
-    """
-    from .highs import finish  # the shared ending: active set by force, exact solve, certificate
+    def note(self, s: ViscousState, closing) -> None:
+        if self.rows is not None:
+            self.rows.append((s.step, s.time, s.dt, s.work, s.power, s.relative_power, int(closing.sum()),
+                              int(np.count_nonzero(s.gap < NEARLY_CLOSED_RTOL * self.gap_scale)), float(s.gap.min()),
+                              s.force_balance))
 
-    t0 = time.perf_counter()
-    _check_theta(theta)
-    for name, val in (("power_rtol", power_rtol), ("force_rtol", force_rtol)):
-        if not (np.isfinite(val) and 0.0 < val < 1.0):
-            raise InputError(f"{name} = {val!r} must be in (0, 1), e.g. 1e-8")
-    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-        raise InputError(f"max_steps = {max_steps!r} must be a positive integer, e.g. 1000")
-    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
-        raise InputError(f"window = {window!r} must be a positive integer, e.g. 3")
-    if not (np.isfinite(tol) and tol > 0):
-        raise InputError(f"tol = {tol!r} must be a positive number, e.g. 1e-8")
-
-    fs, hs = problem.force_scale, problem.gap_scale
-    state = init(problem, xi=xi, gap_cutoff=gap_cutoff, regularization=regularization, backend=backend)
-    backend_name = _operator(problem, backend).backend
-    version = f"forcechain viscous ξ={xi} θ={theta:.4g} ({backend_name})"
-    rows = [] if record else None
-
-    def note(s, closing):
-        if rows is not None:
-            rows.append((s.step, s.time, s.dt, s.work, s.power, s.relative_power, int(closing.sum()),
-                         int(np.count_nonzero(s.gap < NEARLY_CLOSED_RTOL * hs)), float(s.gap.min()),
-                         s.force_balance))
-
-    def trajectory():
-        if rows is None:
+    def arrays(self):
+        if self.rows is None:
             return None
-        cols = list(zip(*rows)) if rows else [[] for _ in _TRAJECTORY_FIELDS]
+        cols = list(zip(*self.rows)) if self.rows else [[] for _ in _TRAJECTORY_FIELDS]
         out = {}
         for name, col in zip(_TRAJECTORY_FIELDS, cols):
             dtype = np.int64 if name in ("step", "n_closing", "n_nearly_closed") else np.float64
             out[name] = np.asarray(col, dtype=dtype)
         return out
 
+
+def solve_viscous(problem, *, tol: float = CERTIFICATE_TOL, settings: ViscousSettings | None = None,
+                  progress: bool | None = None, **options) -> Solution:
+    """Relax ``problem`` by the lubricated viscous dynamics and return a certified :class:`Solution`.
+
+    Parameters
+    ----------
+    problem : Problem from :func:`forcechain.assemble` (any boundary condition).
+    tol : tolerance of every relative certificate residual.
+    settings : :class:`~forcechain.solvers.settings.ViscousSettings`, or its fields as keywords: ``xi``
+        (``"1/h^2"``, the affine-scaling flow, fast; ``"1/h^1.5"`` or ``"1/h"``, lubrication between
+        spheres: physically the paper's, but slow, see docs/benchmarks.md), ``theta``, ``max_steps``,
+        ``power_rtol``, ``force_rtol``, ``window``, ``max_growth``, ``gap_cutoff``, ``regularization``,
+        ``backend``, and ``record``: keep the trajectory in ``Solution.trajectory`` (dict of 1-D arrays, one
+        entry per state from init on: step, time [T], dt [T], work [force·length], power [force·length/T],
+        relative_power, n_closing (by force), n_nearly_closed (gap < 1e-4 mean(h0)), min_gap [length],
+        force_balance).
+    progress : tqdm bar on stderr (step, time, power, closing contacts); None shows it
+        only on a terminal, False never.
+
+    The exact solve is tried once the last step raised the work by less than ``power_rtol`` and the
+    closing set has not changed over ``window`` steps; ``Solution.iterations`` is the number of steps and
+    ``Solution.message`` says how many exact solves were tried.
+    """
+    t0 = time.perf_counter()
+    st = with_options(settings or ViscousSettings(), options, "viscous")
+    if not (np.isfinite(tol) and tol > 0):
+        raise InputError(f"tol = {tol!r} must be a positive number, e.g. 1e-8")
+    fs = problem.force_scale
+    state = init(problem, st)
+    backend_name = _operator(problem, st).backend
+    version = f"forcechain viscous ξ={st.xi} θ={st.theta:.4g} ({backend_name})"
+    record = _Record(st.record, problem.gap_scale)
+
     def attempt(s, closing):
         """finish() on the closing set; success only if the *exact* solve on it certified."""
         f0 = np.where(closing, s.force, 0.0)
-        what = f"viscous ξ={xi}, {s.step} steps"
-        sol = finish(problem, f0, s.U, "viscous", t0, s.step, version, tol, what, trajectory())
+        what = f"viscous ξ={st.xi}, {s.step} steps"
+
+        def ending(force):
+            with ExactSolver(problem, settings=st.exact, pardiso=st.pardiso) as exact:
+                return finish(problem, force=force, U=s.U, method="viscous", version=version, what=what, t0=t0,
+                              iterations=s.step, tol=tol, trajectory=record.arrays(), exact=exact, repair=st.repair)
+        sol = ending(f0)
         # finish() falls back to certifying (f0, U0) themselves when the exact solve fails; the
         # viscous forces can pass the 1e-8 certificate while still carrying ~1e-6 f_s on
         # contacts that are about to open, so only the exact answer ends the run.
@@ -524,35 +410,35 @@ def solve_viscous(problem, *, tol: float = CERTIFICATE_TOL, xi: str = "1/h^2", t
             weak = sol.active & (sol.force <= ACTIVE_RTOL * fs)
             if weak.any():
                 f1 = np.where(sol.active & ~weak, sol.force, 0.0)
-                sol = finish(problem, f1, sol.U, "viscous", t0, s.step, version, tol, what, trajectory())
+                sol = ending(f1)
                 exact = sol.force is not f1
         return sol, bool(sol.success and exact)
 
     bar = None
     if progress is not False:
         from tqdm import tqdm
-        bar = tqdm(total=max_steps, desc=f"viscous {problem.sample.label}", unit="step", file=sys.stderr,
+        bar = tqdm(total=st.max_steps, desc=f"viscous {problem.sample.label}", unit="step", file=sys.stderr,
                    disable=None if progress is None else False, leave=False)
-    rtol = force_rtol
+    rtol = st.force_rtol
     prev_force = state.force
-    closing = _closing(state.force, prev_force, fs, rtol)
-    note(state, closing)
-    stable, attempts, wait, backoff = 0, 0, 0, window
+    closing = _closing(state.force, prev_force, fs, rtol, st.force_decay)
+    record.note(state, closing)
+    stable, attempts, wait, backoff = 0, 0, 0, st.window
     sol, done = None, False
     try:
-        while state.step < max_steps:
+        while state.step < st.max_steps:
             prev_force = state.force
-            state = step(problem, state, theta=theta, max_growth=max_growth, backend=backend)
-            new = _closing(state.force, prev_force, fs, rtol)
+            state = step(problem, state, st)
+            new = _closing(state.force, prev_force, fs, rtol, st.force_decay)
             stable = stable + 1 if np.array_equal(new, closing) else 0
             closing = new
-            note(state, closing)
+            record.note(state, closing)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"t={state.time:.3g}T P·Δt/W={state.relative_power:.1e} closing={int(closing.sum())}",
                                     refresh=False)
             wait = max(wait - 1, 0)
-            if state.relative_power < power_rtol and stable >= window and wait == 0:
+            if state.relative_power < st.power_rtol and stable >= st.window and wait == 0:
                 attempts += 1
                 sol, done = attempt(state, closing)
                 if done:
@@ -571,7 +457,7 @@ def solve_viscous(problem, *, tol: float = CERTIFICATE_TOL, xi: str = "1/h^2", t
         attempts += 1
         sol, done = attempt(state, closing)
         if not sol.success:
-            return replace(sol, message=f"{sol.message}; not converged after max_steps = {max_steps} steps "
+            return replace(sol, message=f"{sol.message}; not converged after max_steps = {st.max_steps} steps "
                                         f"(relative power {state.relative_power:.2g}, {attempts} exact solve(s) tried): "
                                         "raise max_steps, or use xi='1/h^2'", solve_seconds=time.perf_counter() - t0)
     return replace(sol, message=f"{sol.message}; {attempts} exact solve(s)", solve_seconds=time.perf_counter() - t0)

@@ -1,0 +1,93 @@
+"""Complete lattice lines of an active set, and the choice of the three rows J they constrain.
+
+Shared by the exact routes (:mod:`.bordered`, :mod:`.gram`): with strain columns, the disc part G_d of
+G_C carries the self-stresses of the stresses the network holds (a rank deficit of 3), so three contacts
+J (one per direction) are set apart; a complete lattice line of a direction must hold that direction's J.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["complete_lines", "pick_rows"]
+
+
+def complete_lines(problem, idx) -> list[list[np.ndarray]]:
+    """Lattice lines all of whose contacts are in C: per direction d = 1, 2, 3, a list of arrays of positions in ``idx``.
+
+    A line is a maximal chain of contacts of one direction joined at movable
+    discs: a cycle around a periodic cell, or a segment from a fixed disc (a
+    wall's, a gauge pin's) to another. When all its contacts are in C, equal
+    forces along it balance every disc on it, so it is a self-stress of the
+    disc columns G_d alone, carried by the strain columns only. Its support is
+    that line: a choice of J (:func:`pick_rows`) off the line leaves it among
+    the rows eliminated first, and the factor of G_d without J is singular.
+    Two complete lines of one direction (of n1, n2 contacts; forces 1/n1 and
+    −1/n2) are a self-stress of G_C itself.
+    """
+    idx = np.asarray(idx, dtype=np.int64)
+    out: list[list[np.ndarray]] = [[], [], []]
+    if idx.size == 0:
+        return out
+    n = problem.sample.n_discs
+    movable = np.any(problem.disc_dof >= 0, axis=1)
+    ci, cj, cd = problem.contact_i, problem.contact_j, problem.contact_dir.astype(np.int64) - 1
+    # nodes: (disc, direction) for movable discs; each fixed end is a node of its own, so lines end there
+    full = np.bincount(np.concatenate([3 * ci[movable[ci]] + cd[movable[ci]], 3 * cj[movable[cj]] + cd[movable[cj]]]),
+                       minlength=3 * n)
+    i, j, d = ci[idx], cj[idx], cd[idx]
+    k = idx.size
+    own = 3 * n + np.arange(k)
+    a = np.where(movable[i], 3 * i + d, own)
+    b = np.where(movable[j], 3 * j + d, own)
+    inc = np.bincount(np.concatenate([a[movable[i]], b[movable[j]]]), minlength=3 * n + k)
+    graph = sp.coo_matrix((np.ones(k), (a, b)), shape=(3 * n + k, 3 * n + k))
+    _, label = connected_components(graph, directed=False)
+    # a line is complete when each of its movable discs has all its contacts of that direction in C
+    short = np.zeros(3 * n + k, dtype=bool)
+    short[: 3 * n] = inc[: 3 * n] < full
+    broken = np.zeros(int(label.max()) + 1, dtype=bool)
+    broken[label[short]] = True
+    comp = label[a]
+    pos = np.nonzero(~broken[comp])[0]
+    if pos.size:
+        pos = pos[np.argsort(comp[pos], kind="stable")]
+        for line in np.split(pos, np.nonzero(np.diff(comp[pos]))[0] + 1):
+            out[int(d[line[0]])].append(line)
+    return out
+
+
+def pick_rows(problem, idx, attempt: int, lines=None) -> np.ndarray:
+    """Three active contacts J, one per direction, that leave G_d's other rows independent.
+
+    In a direction with a complete lattice line (:func:`complete_lines`) J takes
+    a contact of that line (its middle at attempt 0, one at random later):
+    otherwise the line's self-stress is left among the rows eliminated first.
+    Measured: every optimum checked under σ11/σ22 = 10 held one whole row of
+    direction 1 (HiGHS's, periodic cells of 24–112 discs a side; the interior
+    point's sets at 316 × 316); with J off it, the bordered LDLᵀ lost a pivot
+    in all three attempts (at 316 × 316, k = 113 582: 17.1 s for the three, then
+    SuperLU 10.7 s), with J on it one clean factorisation (5.9–7.2 s, METIS keys
+    included). Elsewhere one contact far from the others (attempt 0) or at
+    random (later attempts). ``lines``: :func:`complete_lines` of ``idx`` if at hand.
+    """
+    if not problem.n_strain:
+        return np.zeros(0, dtype=np.int64)
+    kd = problem.contact_dir[idx]
+    lines = complete_lines(problem, idx) if lines is None else lines
+    rng = np.random.default_rng(attempt)
+    J = []
+    for d in (1, 2, 3):
+        if lines[d - 1]:
+            cand = lines[d - 1][0]  # ascending: complete_lines keeps each line's positions in order
+            J.append(int(cand[cand.size // 2]) if attempt == 0 else int(rng.choice(cand)))
+            continue
+        cand = np.nonzero(kd == d)[0]
+        if cand.size == 0:
+            cand = np.setdiff1d(np.arange(idx.size), J)
+        if attempt == 0:
+            J.append(int(cand[(cand.size * (2 * d - 1)) // 6]))
+        else:
+            J.append(int(rng.choice(np.setdiff1d(cand, J))))
+    return np.array(sorted(set(J)), dtype=np.int64)

@@ -1,0 +1,107 @@
+"""The ending every method shares: active set by force, exact isostatic solve, mending, certificate.
+
+A method (HiGHS, the interior point, the viscous dynamics) hands over its approximate optimum (f0, U0).
+:func:`finish` reads the active set ``f0 > ACTIVE_RTOL · f_s`` (or takes the caller's), solves the
+equilibrium exactly on it (:class:`~forcechain.solvers.exact.ExactSolver`), mends it if the certificate
+fails (:func:`~forcechain.solvers.exact.repair_rounds`), and returns a :class:`~forcechain.solution.Solution`
+whose ``status`` the certificate decides. Data flow is one way: methods → finish → exact → linalg.
+"""
+from __future__ import annotations
+
+import contextlib
+import time
+
+import numpy as np
+
+from ..certificate import CERTIFICATE_TOL, certify
+from ..solution import ACTIVE_RTOL, Solution
+from .exact import ExactSolver, repair_rounds
+from .settings import RepairSettings
+
+__all__ = ["finish", "without_forceless"]
+
+
+def without_forceless(problem, active, force):
+    """``(active, force, k)`` with the k closed contacts that carry no force (≤ ACTIVE_RTOL·f_s) left out.
+
+    A closed contact without force (a contact to a rattler, say, that the method's U closed) is not active: it
+    leaves the set, its force 0. No residual changes, and the set stays free of self-stress (the default campaign
+    had such contacts of 4e-19, −1.5e-18 and 2.6e-18 f_s)."""
+    forceless = active & (force <= ACTIVE_RTOL * problem.force_scale)
+    if not forceless.any():
+        return active, force, 0
+    return active & ~forceless, np.where(forceless, 0.0, force), int(forceless.sum())
+
+
+def finish(problem, *, force, U, method: str, version: str, what: str, t0: float, iterations: int,
+           tol: float = CERTIFICATE_TOL, trajectory=None, active=None, exact: ExactSolver | None = None,
+           report=None, budget: float | None = None, repair: RepairSettings | None = None) -> Solution:
+    """The certified :class:`Solution` of ``problem`` from a method's approximate optimum.
+
+    Parameters (keyword-only)
+    -------------------------
+    force, U : the method's approximate forces (N,) and displacements (m,).
+    method, version : the method's name and version string (recorded in the Solution).
+    what : how the method got here (the message's first part, e.g. "HiGHS optimal").
+    t0 : the method's start (``time.perf_counter()``), for ``solve_seconds``; iterations : its count.
+    tol : the certificate's tolerance; trajectory : the method's record (dict of arrays) or None.
+    active : the set to solve on (N,) bool, instead of ``force > ACTIVE_RTOL · f_s``.
+    exact : the caller's :class:`ExactSolver` (kept open, with the factor it holds), else one of its own.
+    report : called with a short status string before the exact solve and before each mending round (a
+        progress bar's postfix).
+    budget : seconds the mending rounds may take (no round is started after; None: no limit).
+    repair : the mending rounds' :class:`~forcechain.solvers.settings.RepairSettings`.
+
+    The exact solution is kept when it certifies; otherwise the set is mended by :func:`repair_rounds`;
+    otherwise the method's own (force, U) is certified and, if that fails too, the result is marked failed.
+    Closed contacts without force leave every set before it is certified (:func:`without_forceless`).
+    """
+    f0, U0 = force, U
+    fs = problem.force_scale
+    active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
+    report = report or (lambda status: None)
+
+    def solution(a, f, U_, status, message, cert):
+        return Solution(problem, f, U_, a, method, status, message, cert, time.perf_counter() - t0, iterations,
+                        version, trajectory)
+
+    def exact_solution(a, f, U_, how):
+        """(Solution or None, certificate) of an exact solve's answer, its closed contacts without force left out."""
+        a, f, k = without_forceless(problem, a, f)
+        cert = certify(problem, f, U_, a, tol, self_stress_free=True)
+        if not cert.ok:
+            return None, cert
+        left = f" ({k} closed contact(s) without force left out)" if k else ""
+        return solution(a, f, U_, "optimal", f"{what}; {how}{left}; certified", cert), cert
+    with contextlib.nullcontext(exact) if exact is not None else ExactSolver(problem) as exact:
+        # the factor of this set serves the mending rounds
+        report(f"exact solve on {int(active.sum())} contacts")
+        f1, U1, msg = exact(active, U0)
+        deadline = None if budget is None else time.perf_counter() + budget
+        if f1 is not None:
+            sol, cert = exact_solution(active, f1, U1, msg)
+            if sol is not None:
+                return sol
+            stopped = budget is not None and budget <= 0
+            rounds = () if stopped else repair_rounds(problem, active, f1, U1, exact=exact, settings=repair)
+            if not stopped:
+                report(f"mending the set (worst residual {cert.worst:.1e})")
+            r = 0
+            for r, (a2, f2, U2, msg2) in enumerate(rounds, 1):
+                sol, cert2 = exact_solution(a2, f2, U2, msg2)
+                if sol is not None:
+                    return sol
+                stopped = deadline is not None and time.perf_counter() > deadline
+                if stopped:
+                    break
+                report(f"mending round {r + 1} (worst residual {cert2.worst:.1e})")
+            if stopped:
+                msg += f"; mending stopped after {r} round(s), its budget of {budget:.3g} s spent"
+    cert0 = certify(problem, f0, U0, active, tol)
+    if cert0.ok:
+        return solution(active, f0, U0, "optimal", f"{what}; certified ({msg} not used)", cert0)
+    if f1 is not None:
+        cert0 = certify(problem, f1, U1, active, tol)
+        f0, U0 = f1, U1
+    return solution(active, f0, U0, "failed",
+                    f"{what} but certificate fails (worst residual {cert0.worst:.3g} > {tol:g}; {msg})", cert0)

@@ -1,0 +1,373 @@
+"""Tuning knobs of the solvers, as frozen settings objects passed to :func:`forcechain.solve`.
+
+Each field carries today's default and a short reason; the measurements behind the defaults are
+in ``docs/benchmarks.md``, "Design decisions", under the field's name (``ipm.proximal``, …). A
+caller tunes one solve with ``solve(problem, method="ipm", settings=IPMSettings(proximal=0.0))``,
+or with keywords (``solve(problem, method="ipm", proximal=0.0)``), which are the same fields.
+
+Nesting: the methods that end in the shared exact finish (:mod:`forcechain.solvers.finish`)
+carry an :class:`ExactSettings` (the exact solve on an active set) and a :class:`RepairSettings`
+(the mending rounds of an almost-right set); the PARDISO binding reads a
+:class:`PardisoSettings`. A keyword ``exact={"update_min_contacts": 0}`` replaces fields of the
+nested object.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..certificate import CERTIFICATE_TOL
+from ..errors import InputError
+
+#: Accepted ξ laws of the viscous dynamics → exponent p of ξ(h) = η a (a/h)^p.
+XI_LAWS = {"1/h": 1.0, "1/h^1.5": 1.5, "1/h^2": 2.0}
+
+__all__ = ["XI_LAWS", "PardisoSettings", "ExactSettings", "RepairSettings", "IPMSettings", "SweepSettings",
+           "HighsSettings", "ViscousSettings", "with_options"]
+
+
+def _integer(name, value, minimum, example):
+    if isinstance(value, bool) or not isinstance(value, int) and not hasattr(value, "__index__") or value < minimum:
+        raise InputError(f"{name} = {value!r} must be an integer ≥ {minimum}, e.g. {example}")
+
+
+def _number(name, value, low, example, *, open_low=False, high=None, open_high=False, finite=True):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r} is not a number: give e.g. {example}") from None
+    bad = v != v or (finite and not math.isfinite(v)) or v < low or (open_low and v == low)
+    if high is not None:
+        bad = bad or v > high or (open_high and v == high)
+    if bad:
+        if high is not None:
+            where = f"{'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}"
+            raise InputError(f"{name} = {value!r} must lie in {where}, e.g. {example}")
+        raise InputError(f"{name} = {value!r} must be a{' finite' if finite else ''} number "
+                         f"{'>' if open_low else '≥'} {low:g}, e.g. {example}")
+
+
+@dataclass(frozen=True)
+class PardisoSettings:
+    """The MKL PARDISO binding (:mod:`forcechain.solvers.linalg.pardiso`)."""
+
+    #: With ``threads=None``, all of MKL's threads from this many unknowns on; below it, the cores other processes
+    #: leave idle (a barrier-synchronised factorisation loses more to a busy core than it gains from it).
+    parallel_min_unknowns: int = 1_000_000
+    #: The improved two-level factorisation (iparm[23] = 10) on SPD matrices from this many unknowns on: faster
+    #: above, 3–5× slower below (PARDISO takes another path there). Never on indefinite or caller-ordered matrices.
+    two_level_min_unknowns: int = 10_000
+    #: An indefinite solve of 2 or 3 right-hand sides is padded to this many columns (PARDISO's blocked path).
+    pad_rhs: int = 4
+
+    def __post_init__(self):
+        _integer("parallel_min_unknowns", self.parallel_min_unknowns, 0, 1_000_000)
+        _integer("two_level_min_unknowns", self.two_level_min_unknowns, 0, 10_000)
+        _integer("pad_rhs", self.pad_rhs, 1, 4)
+
+
+@dataclass(frozen=True)
+class ExactSettings:
+    """The exact solve on an active set (:mod:`forcechain.solvers.exact`)."""
+
+    #: Largest condition number of the contact-space route's 3 × 3 Schur complement accepted as a rank proof.
+    schur_cond_max: float = 1e8
+    #: A route's answer is kept only if both relative residuals (equilibrium per f_s or |F_ε|, closure per mean h0)
+    #: are below this; the certificate asks 1e-8.
+    exact_residual_max: float = 1e-9
+    #: A least-squares force residual below this may be the rounding of an ill-conditioned G_C rather than a set
+    #: that does not carry the load: a bordered (unsquared) solve decides.
+    near_carried: float = 1e-7
+    #: Without MKL, SuperLU decides such a near-carried set only up to this many contacts (~10 s at 10⁴).
+    bordered_max_contacts: int = 30_000
+    #: With MKL, a set whose bordered LDLᵀ lost a pivot goes to SuperLU in the LDLᵀ's order up to this many contacts
+    #: (4.9 s at 10⁵ discs, 188 s at 10⁶).
+    bordered_metis_max_contacts: int = 200_000
+    #: Each contact is placed after the block of this many disc positions that holds its later disc (fewer, larger
+    #: supernodes: 1.74 → 1.15 s at 316 × 316).
+    bordered_contact_block: int = 16
+    #: The bordered answer's refinement stops after a step gaining less than this, once the answer is closed.
+    bordered_refine_gain: float = 4.0
+    #: A nearby set is solved by the Schur complement of its changes while at most this many border columns are new
+    #: (an update of 1–127 columns: 7–28 s at 10⁶ discs against 62 s for a fresh factorisation) ...
+    update_max_columns: int = 128
+    #: ... and at most this many in all ...
+    update_max_border: int = 512
+    #: ... and only for sets of more contacts than this (below, a fresh LDLᵀ is as cheap as the update's solves).
+    update_min_contacts: int = 50_000
+    #: The border columns are solved in blocks of at most this many floats (400 MB a block).
+    update_block_floats: int = 50_000_000
+    #: SuperLU's column ordering of the bordered matrix without PARDISO: without strain columns (free boundary) ...
+    superlu_ordering_free: str = "COLAMD"
+    #: ... and with the three dense strain columns.
+    superlu_ordering_strain: str = "MMD_AT_PLUS_A"
+
+    def __post_init__(self):
+        for name, ex in (("schur_cond_max", 1e8), ("exact_residual_max", 1e-9), ("near_carried", 1e-7),
+                         ("bordered_refine_gain", 4.0)):
+            _number(name, getattr(self, name), 0.0, ex, open_low=True)
+        for name, ex in (("bordered_max_contacts", 30_000), ("bordered_metis_max_contacts", 200_000),
+                         ("update_max_columns", 128), ("update_max_border", 512), ("update_min_contacts", 50_000)):
+            _integer(name, getattr(self, name), 0, ex)
+        _integer("bordered_contact_block", self.bordered_contact_block, 1, 16)
+        _integer("update_block_floats", self.update_block_floats, 1, 50_000_000)
+        for name in ("superlu_ordering_free", "superlu_ordering_strain"):
+            value = getattr(self, name)
+            if value not in ("COLAMD", "MMD_AT_PLUS_A", "MMD_ATA", "NATURAL"):
+                raise InputError(f"{name} = {value!r} is not a SuperLU ordering: use COLAMD, MMD_AT_PLUS_A, MMD_ATA "
+                                 "or NATURAL")
+
+    def superlu_ordering(self, has_strain: bool) -> str:
+        return self.superlu_ordering_strain if has_strain else self.superlu_ordering_free
+
+
+@dataclass(frozen=True)
+class RepairSettings:
+    """The mending rounds of an almost-right active set (:mod:`forcechain.solvers.exact.repair`)."""
+
+    #: Rounds that change the set ...
+    rounds: int = 8
+    #: ... and rounds that close overlaps as constraints on U alone (a pressure block 56 × 64 needed 4 and 5).
+    close_rounds: int = 8
+    #: A set does not carry the load above this equilibrium residual (relative, as the certificate's).
+    carried_rtol: float = CERTIFICATE_TOL
+    #: A residual above this is not rounding (exact sets leave 1e-15–1e-13): a set within carried_rtol with
+    #: nothing else to mend gets the add-contacts round instead of being given up.
+    exact_rtol: float = 1e-11
+    #: The rounds give up on a set once ``stalls`` rounds in a row have not brought its residual below
+    #: ``progress`` times the round's before ...
+    progress: float = 0.999
+    stalls: int = 2
+    #: ... but only on sets of more contacts than this (below, a round costs a fraction of a second).
+    stall_min_contacts: int = 10_000
+    #: The add rounds bring in 1, 2, 4, … groups starting from this fraction of the set's contacts (at least 1).
+    first_take: float = 5e-5
+    #: A straight chain of free discs is followed at most this far along its lattice line.
+    chain_max_length: int = 1024
+
+    def __post_init__(self):
+        _integer("rounds", self.rounds, 0, 8)
+        _integer("close_rounds", self.close_rounds, 0, 8)
+        _integer("stalls", self.stalls, 1, 2)
+        _integer("stall_min_contacts", self.stall_min_contacts, 0, 10_000)
+        _integer("chain_max_length", self.chain_max_length, 1, 1024)
+        _number("carried_rtol", self.carried_rtol, 0.0, CERTIFICATE_TOL, open_low=True)
+        _number("exact_rtol", self.exact_rtol, 0.0, 1e-11)
+        _number("progress", self.progress, 0.0, 0.999, open_low=True, high=1.0)
+        _number("first_take", self.first_take, 0.0, 5e-5, high=1.0)
+
+
+@dataclass(frozen=True)
+class IPMSettings:
+    """The structure-aware interior point (:mod:`forcechain.solvers.ipm`); every field is also a keyword of
+    ``solve(problem, method="ipm", ...)``."""
+
+    #: Cap on interior-point iterations (each: one sparse factorisation and 3–8 solves).
+    max_iter: int = 80
+    #: Sparse Cholesky back end: "auto" (PARDISO when MKL loads, else SuperLU), "pardiso", "superlu".
+    backend: str = "auto"
+    #: PARDISO's OpenMP threads (None: all cores from ``pardiso.parallel_min_unknowns`` on, below it the idle ones).
+    threads: int | None = None
+    #: r of the factorised ``K + r·diag K``: well above rounding, relative so that weak chains are not swamped.
+    regularization: float = 1e-14
+    #: Fraction of the step to the boundary of f ≥ 0, s ≥ 0 taken each iteration.
+    step_factor: float = 0.99
+    #: A contact is decided once f/s (scaled) is above this or below its inverse.
+    decide_ratio: float = 1e3
+    #: At most this many Gondzio centrality correctors per iteration (kept only when they lengthen the step).
+    correctors: int = 2
+    #: ρ of the primal proximal term ρ/2 |f − f_k|²: bounds every weight by 1/ρ, so that a closed lattice row's slide
+    #: is not lost to rounding in the factor; 0 turns it off.
+    proximal: float = 1e-8
+    #: After the first set found at μ < 1e-12 that fails (even mended), at most this many more iterations.
+    after_fail_iterations: int = 10
+    #: When the iteration's set fails, the distinct sets of the last ``history_sets`` iterations with μ below
+    #: ``history_mu`` are tried too, newest first, each from its own iterate.
+    history_mu: float = 1e-6
+    history_sets: int = 4
+    #: A set is offered early, before every contact is decided, once μ < ``early_mu`` with at most a fraction
+    #: ``early_undecided`` and at most ``early_undecided_max`` contacts undecided ...
+    early_mu: float = 1e-9
+    early_undecided: float = 2e-3
+    early_undecided_max: int = 500
+    #: ... as a quick try, its mending rounds on a budget of this many iterations' time ...
+    early_mending_iterations: float = 4.0
+    #: ... and only below this many unknowns (above, a failed try costs several iterations).
+    early_max_unknowns: int = 100_000
+    #: The iteration has settled once every contact is decided, or μ is below settle_mu (large_settle_mu from
+    #: early_max_unknowns unknowns on), or it has stalled below μ = 1e-8.
+    settle_mu: float = 1e-13
+    large_settle_mu: float = 1e-15
+    #: Without a kept factor of a failed set, it is retried widened by all its undecided contacts only when there
+    #: are at most this many (each one beyond those the set misses adds a self-stress).
+    widen_max_undecided: int = 32
+    #: Reduced normal matrices from this many unknowns on: once a fraction ``reduce_min_drop`` of the contacts is
+    #: open (f/s < ``reduce_open``), their rows are replaced by their disc blocks, and again each time as many more
+    #: have opened or a dropped one has closed up to f/s > ``reduce_readmit``.
+    reduce_min_unknowns: int = 100_000
+    reduce_min_drop: float = 0.15
+    reduce_open: float = 3e-3
+    reduce_readmit: float = 3e-2
+    #: On a reduced (or single-precision) matrix each corrector's solve is refined by at most this many conjugate
+    #: gradients on Gᵀ D G, stopped below ``reduced_cg_tol`` · μ.
+    reduced_cg_iterations: int = 10
+    reduced_cg_tol: float = 1e-1
+    #: From this many unknowns on (PARDISO, reduced matrices on), the whole matrix is factorised in single
+    #: precision (a preconditioner), and analysed again in double once μ < ``single_mu`` with it still in use.
+    single_min_unknowns: int = 100_000
+    single_mu: float = 1e-4
+    #: The exact finish (exact solve and mending rounds) every set goes through.
+    exact: ExactSettings = field(default_factory=ExactSettings)
+    repair: RepairSettings = field(default_factory=RepairSettings)
+    pardiso: PardisoSettings = field(default_factory=PardisoSettings)
+
+    def __post_init__(self):
+        _integer("max_iter", self.max_iter, 1, 80)
+        _number("step_factor", self.step_factor, 0.0, 0.99, open_low=True, high=1.0, open_high=True)
+        _number("regularization", self.regularization, 0.0, 1e-14)
+        _integer("correctors", self.correctors, 0, 2)
+        if not (self.decide_ratio > 1.0):
+            raise InputError(f"decide_ratio = {self.decide_ratio!r} must be > 1, e.g. 1000")
+        _number("proximal", self.proximal, 0.0, f"{1e-8:g}")
+        if self.threads is not None:
+            _integer("threads", self.threads, 1, 2)
+        _integer("after_fail_iterations", self.after_fail_iterations, 0, 10)
+        _integer("history_sets", self.history_sets, 0, 4)
+        _integer("early_undecided_max", self.early_undecided_max, 0, 500)
+        _integer("early_max_unknowns", self.early_max_unknowns, 0, 100_000)
+        _integer("widen_max_undecided", self.widen_max_undecided, 0, 32)
+        _integer("reduce_min_unknowns", self.reduce_min_unknowns, 0, 100_000)
+        _integer("reduced_cg_iterations", self.reduced_cg_iterations, 0, 10)
+        _integer("single_min_unknowns", self.single_min_unknowns, 0, 100_000)
+        for name, ex in (("history_mu", 1e-6), ("early_mu", 1e-9), ("settle_mu", 1e-13), ("large_settle_mu", 1e-15),
+                         ("early_undecided", 2e-3), ("early_mending_iterations", 4), ("reduce_min_drop", 0.15),
+                         ("reduce_open", 3e-3), ("reduce_readmit", 3e-2), ("reduced_cg_tol", 0.1)):
+            _number(name, getattr(self, name), 0.0, ex)
+        _number("single_mu", self.single_mu, 0.0, 1e-4, finite=False)
+        from .linalg.factor import check_backend
+        check_backend(self.backend, ("auto", "pardiso", "superlu"))
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """A load sweep (:func:`forcechain.solvers.sweep.solve_load_sweep`)."""
+
+    #: A load restarts from the previous load's iterate where μ (scaled) first fell below this ...
+    warm_mu: float = 1e-1
+    #: ... but only when the direction forces change by at most this fraction from one load to the next
+    #: (−25 % iterations for 5 % steps; more iterations than a cold start for the paper's seven loads).
+    warm_max_change: float = 0.1
+
+    def __post_init__(self):
+        _number("warm_mu", self.warm_mu, 0.0, 0.1, open_low=True)
+        _number("warm_max_change", self.warm_max_change, 0.0, 0.1)
+
+
+@dataclass(frozen=True)
+class HighsSettings:
+    """P2 solved by HiGHS (:mod:`forcechain.solvers.highs`), then made exact."""
+
+    #: HiGHS's wall-time limit in seconds (None: none).
+    time_limit: float | None = None
+    #: HiGHS's threads (None: its own choice).
+    threads: int | None = None
+    #: Print HiGHS's log.
+    verbose: bool = False
+    #: HiGHS's primal and dual feasibility tolerances on the scaled LP (gaps by mean h0, forces by f_s).
+    feasibility_tolerance: float = 1e-10
+    exact: ExactSettings = field(default_factory=ExactSettings)
+    repair: RepairSettings = field(default_factory=RepairSettings)
+    pardiso: PardisoSettings = field(default_factory=PardisoSettings)
+
+    def __post_init__(self):
+        if self.time_limit is not None:
+            _number("time_limit", self.time_limit, 0.0, 600, open_low=True)
+        if self.threads is not None:
+            _integer("threads", self.threads, 1, 2)
+        _number("feasibility_tolerance", self.feasibility_tolerance, 0.0, 1e-10, open_low=True)
+
+
+@dataclass(frozen=True)
+class ViscousSettings:
+    """The paper's lubricated viscous dynamics (:mod:`forcechain.solvers.viscous`); every field is also a
+    keyword of ``solve(problem, method="viscous", ...)``."""
+
+    #: ξ law: "1/h^2" (the affine-scaling flow, fast), "1/h^1.5" or "1/h" (slow).
+    xi: str = "1/h^2"
+    #: Largest fraction by which a gap may shrink in one step (≤ 2/3: the long-step affine-scaling method).
+    theta: float = 2 / 3
+    #: Steps before giving up (the result is then "failed" unless it certifies).
+    max_steps: int = 1000
+    #: The exact solve is tried once the last step raised the work by less than this fraction ...
+    power_rtol: float = 1e-8
+    #: ... and the closing set {f > force_rtol · f_s} has not changed over ``window`` steps.
+    force_rtol: float = 1e-6
+    window: int = 3
+    #: Largest ratio of two successive steps.
+    max_growth: float = 10.0
+    #: Lubrication cut-off h_c as a fraction of mean(h0).
+    gap_cutoff: float = 1e-12
+    #: Initial μ of the solve ``(K + μ diag K) U̇ = F`` (raised 100× on each failed factorisation) ...
+    regularization: float = 1e-15
+    #: ... up to this.
+    max_regularization: float = 1e-7
+    #: A contact leaves the closing set when its force fell by more than this factor in one step.
+    force_decay: float = 0.5
+    #: Linear algebra: "auto", "pardiso", "cholmod" or "superlu".
+    backend: str = "auto"
+    #: Keep the trajectory in ``Solution.trajectory``.
+    record: bool = False
+    exact: ExactSettings = field(default_factory=ExactSettings)
+    repair: RepairSettings = field(default_factory=RepairSettings)
+    pardiso: PardisoSettings = field(default_factory=PardisoSettings)
+
+    def __post_init__(self):
+        if self.xi not in XI_LAWS:
+            raise InputError(f"xi {self.xi!r} is unknown: use one of {', '.join(repr(k) for k in XI_LAWS)}")
+        if not (np.isfinite(self.theta) and 0.0 < self.theta < 1.0):
+            raise InputError(f"theta = {self.theta!r} must be in (0, 1): the largest fraction by which a gap may "
+                             "shrink in one step, e.g. 2/3")
+        for name in ("power_rtol", "force_rtol"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and 0.0 < val < 1.0):
+                raise InputError(f"{name} = {val!r} must be in (0, 1), e.g. 1e-8")
+        for name, ex in (("max_steps", 1000), ("window", 3)):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 1:
+                raise InputError(f"{name} = {val!r} must be a positive integer, e.g. {ex}")
+        if not (np.isfinite(self.max_growth) and self.max_growth > 1.0):
+            raise InputError(f"max_growth = {self.max_growth!r} must be > 1, e.g. 10")
+        if not (np.isfinite(self.gap_cutoff) and 0.0 < self.gap_cutoff < 1.0):
+            raise InputError(f"gap_cutoff = {self.gap_cutoff!r} must be in (0, 1) (a fraction of the mean gap), "
+                             "e.g. 1e-12")
+        _number("max_regularization", self.max_regularization, 0.0, 1e-7, open_low=True)
+        if not (np.isfinite(self.regularization) and 0.0 <= self.regularization <= self.max_regularization):
+            raise InputError(f"regularization = {self.regularization!r} must be in [0, {self.max_regularization:g}], "
+                             "e.g. 1e-15")
+        _number("force_decay", self.force_decay, 0.0, 0.5, open_low=True, high=1.0)
+        from .linalg.factor import check_backend
+        check_backend(self.backend, ("auto", "pardiso", "cholmod", "superlu"), what=" for viscous")
+
+
+def with_options(settings, options: dict, name: str):
+    """``settings`` with the fields named in ``options`` replaced (nested settings by a dict); one-line errors."""
+    if not options:
+        return settings
+    names = {f.name for f in dataclasses.fields(settings)}
+    unknown = sorted(set(options) - names)
+    if unknown:
+        raise InputError(f"method {name!r} does not take these options {unknown}: use fields of "
+                         f"{type(settings).__name__} ({', '.join(sorted(names))})")
+    changes = {}
+    for key, value in options.items():
+        current = getattr(settings, key)
+        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+            value = with_options(current, value, f"{name}.{key}")
+        changes[key] = value
+    try:
+        return dataclasses.replace(settings, **changes)
+    except TypeError as exc:  # pragma: no cover - replace only sees known names here
+        raise InputError(f"method {name!r}: {exc}") from None
