@@ -255,7 +255,7 @@ def test_seed_follows_the_documented_derivation_and_not_the_other_tasks(referenc
 def test_reference_store_is_physical_and_loadable(reference):
     df = load_summary(reference)
     assert len(df) == N_TASKS and df["cert_ok"].all() and df["key"].is_unique
-    # THEORY.md §5: the direction forces are exactly those of eq. 5, sample by sample
+    # docs/theory.md, "Identities that hold sample by sample": the direction forces are exactly those of eq. 5, sample by sample
     for _, r in df.iterrows():
         Fk = fc.direction_forces_from_stress((r.s11, r.s22, r.s12))
         assert np.allclose([r.F1, r.F2, r.F3], Fk, rtol=1e-7, atol=1e-9)

@@ -1,8 +1,11 @@
-"""The documentation builds, and every ```python block of docs/ and README.md runs.
+"""The documentation builds, every ```python block of docs/ and README.md runs, and pointers into it resolve.
 
 Blocks of one page run in order in one namespace (a later block may use an
 earlier one's names), in a fresh temporary directory. A block whose first line
 starts with ``# doc: no-run`` is skipped (it needs ParaView, a cluster or hours).
+
+The code, its error messages and the docs cite the model as ``docs/theory.md, "Section name"``: every such
+pointer must name a heading of docs/theory.md, so that a message resolves in a fresh clone.
 """
 import os
 import re
@@ -65,6 +68,76 @@ def test_docs_build_strict(tmp_path):
     for name in ("export_vtk", "plot_force_network", "assemble", "Solution"):
         assert name in api, f"API reference lacks {name}"
     assert (site / "howto" / "paraview" / "index.html").exists()
+
+
+# --------------------------------------------------------------------------- pointers into the docs
+
+THEORY = DOCS / "theory.md"
+#: Where pointers are looked for (the files a user or an error message sends a reader from).
+POINTER_SOURCES = ("src", "docs", "README.md", "ARCHITECTURE.md", "benchmarks")
+#: The files that must point nowhere outside the repository.
+REPOSITORY_FILES = ("src", "tests", "docs", "benchmarks", "README.md", "ARCHITECTURE.md", "CHANGELOG.md")
+#: ``docs/theory.md, "Section"``; the quotes may be escaped (inside a string) and a comment may wrap after the comma.
+_POINTER = re.compile(r'docs/theory\.md,(?:\s|#)*\\?"([^"\\\n]+)\\?"')
+_HEADING = re.compile(r"^#{2,3}[ \t]+(.+?)[ \t]*$", re.M)
+# spelt in two pieces so that this file does not match itself
+_OLD_POINTER = "THEORY.md" + " §"
+_OLD_POINTER_RE = re.compile(r"THEORY\.md(?:\s|#)*" + "§")  # also wrapped across a (comment) line
+_OUTSIDE = "../" + "shared"
+_TEXT_SUFFIXES = {".py", ".md", ".txt", ".toml", ".yml", ".yaml", ".cfg", ".json", ".cff", ".html"}
+
+
+def _text_files(roots):
+    for name in roots:
+        path = ROOT / name
+        files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else []
+        for f in files:
+            if f.suffix in _TEXT_SUFFIXES and "__pycache__" not in f.parts:
+                yield f, f.read_text(encoding="utf-8", errors="replace")
+
+
+def theory_sections() -> set[str]:
+    return {m.group(1) for m in _HEADING.finditer(THEORY.read_text(encoding="utf-8"))}
+
+
+def test_theory_has_the_sections_the_code_cites():
+    expected = {"Geometry and disorder", "Equilibrium as a pair of dual linear programs", "Signs and units",
+                "Boundary conditions", "Which loads can be carried", "The certificate",
+                "Identities that hold sample by sample", "Pitfalls", "The paper's method: viscous dynamics",
+                "Beyond the paper", "Any contact network", "The FCC model", "Elastic contacts", "Load paths",
+                "When the answer is not unique"}
+    sections = theory_sections()
+    assert expected <= sections, f"docs/theory.md lacks {sorted(expected - sections)}"
+    assert not [s for s in sections if "(" in s], "section names carry no parenthetical: put it in the text"
+
+
+def test_every_pointer_into_theory_names_one_of_its_sections():
+    sections = theory_sections()
+    found, bad = 0, []
+    for path, text in _text_files(POINTER_SOURCES):
+        for m in _POINTER.finditer(text):
+            found += 1
+            if m.group(1) not in sections:
+                line = text.count("\n", 0, m.start()) + 1
+                bad.append(f"{path.relative_to(ROOT)}:{line}: {m.group(0)!r}")
+    assert found >= 15, f"only {found} pointers found: has the pointer format changed?"
+    assert not bad, "pointers to sections docs/theory.md does not have:\n" + "\n".join(bad)
+    assert _POINTER.search('see docs/theory.md, \\"Pitfalls\\"').group(1) == "Pitfalls"   # inside a string
+    assert _POINTER.search('docs/theory.md,\n    # "Boundary conditions"').group(1) == "Boundary conditions"
+
+
+def test_nothing_points_outside_the_repository():
+    bad = [f"{p.relative_to(ROOT)}:{t.count(chr(10), 0, t.index(_OUTSIDE)) + 1}"
+           for p, t in _text_files(REPOSITORY_FILES) if _OUTSIDE in t]
+    assert not bad, f"{_OUTSIDE} is not part of the repository (cite docs/theory.md): " + ", ".join(bad)
+
+
+def test_no_numbered_pointers_to_a_theory_file_that_is_not_in_the_repository():
+    """Every cite of the model is ``docs/theory.md, "Section name"``, not the former numbered sections of a
+    file outside the repository. Passes once every branch has moved to the new format."""
+    bad = [f"{p.relative_to(ROOT)}:{t.count(chr(10), 0, m.start()) + 1}"
+           for p, t in _text_files(REPOSITORY_FILES) for m in [_OLD_POINTER_RE.search(t)] if m]
+    assert not bad, f"numbered pointers ({_OLD_POINTER}N) left; cite docs/theory.md, \"Section name\": " + ", ".join(bad)
 
 
 def test_citation_cff_cites_package_and_paper():

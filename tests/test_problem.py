@@ -1,4 +1,4 @@
-"""Assembly: the affine field, the loads and the virtual-work identities of THEORY.md §3."""
+"""Assembly: the affine field, the loads and the virtual-work identities (docs/theory.md, "Boundary conditions")."""
 import numpy as np
 import pytest
 

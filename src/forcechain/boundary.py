@@ -1,4 +1,4 @@
-"""Boundary conditions as data (THEORY.md §3).
+"""Boundary conditions as data (docs/theory.md, "Boundary conditions").
 
 A boundary condition says which degrees of freedom exist and how the load
 enters; :func:`forcechain.problem.assemble` and each solver interpret it. All

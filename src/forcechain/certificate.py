@@ -1,4 +1,4 @@
-"""The certificate of a solution (THEORY.md §2) and the isostaticity report (§5).
+"""The certificate of a solution and the isostaticity report (docs/theory.md, "The certificate").
 
 All residuals are relative to the problem's own scales: forces to
 ``f_scale = max_k |F_k|`` (eq. 5, the mean contact force of the most loaded
@@ -26,7 +26,7 @@ class Isostaticity:
 
     ``dof_balance = n_active − (n_dof_loaded − n_chain − n_single)``: zero when
     the only mechanisms of the active network are the sideways slides of discs
-    held on one line (THEORY.md §5), negative by the number of further
+    held on one line (docs/theory.md, "Identities that hold sample by sample"), negative by the number of further
     mechanisms: a global translation when the pinned disc is itself a chain
     disc or a rattler, and, on a free boundary, pairs of perimeter discs
     balanced by the lattice-aligned load with fewer contacts. Positive would mean

@@ -22,7 +22,7 @@ class SolverError(ForceChainError, RuntimeError):
 
 
 class CertificateError(SolverError):
-    """A solution was produced but its certificate (THEORY.md §2) does not hold."""
+    """A solution was produced but its certificate (docs/theory.md, "The certificate") does not hold."""
 
 
 class MarginalLoadWarning(UserWarning):
@@ -30,7 +30,7 @@ class MarginalLoadWarning(UserWarning):
 
 
 class SmallCellWarning(UserWarning):
-    """Periodic cell too small: wrapping lattice lines dominate the optimum (THEORY.md §6)."""
+    """Periodic cell too small: wrapping lattice lines dominate the optimum (docs/theory.md, "Pitfalls")."""
 
 
 class CornerStrutWarning(UserWarning):

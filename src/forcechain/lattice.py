@@ -1,4 +1,4 @@
-"""Triangular-lattice samples, disorder draws and δ files (THEORY.md §1).
+"""Triangular-lattice samples, disorder draws and δ files (docs/theory.md, "Geometry and disorder").
 
 A :class:`Sample` is frozen data: disc centres, the disorder δ, and every
 lattice bond (contact) with its direction. Builders:
@@ -163,7 +163,8 @@ def _check_delta(delta, n: int, alpha: float | None) -> np.ndarray:
     except (TypeError, ValueError):
         raise InputError("delta is not numeric: give one number per disc") from None
     if d.shape[0] != n:
-        raise InputError(f"delta has {d.shape[0]} values but the sample has {n} discs: give one δ per disc, in the numbering of THEORY.md §1")
+        raise InputError(f"delta has {d.shape[0]} values but the sample has {n} discs: give one δ per disc, in the numbering of "
+                         'docs/theory.md, "Geometry and disorder"')
     bad = ~np.isfinite(d)
     if bad.any():
         raise InputError(f"delta has {int(bad.sum())} non-finite value(s) (NaN or inf), first at disc {int(np.argmax(bad))}: every δ must be a number in [0, 1)")

@@ -1,6 +1,6 @@
 """Stress, strain and direction forces of the triangular lattice (paper eqs. 4, 5, 7, 11).
 
-Conventions (THEORY.md §1, §3): lattice spacing ``a``; compression and shrinking
+Conventions (docs/theory.md, "Signs and units"): lattice spacing ``a``; compression and shrinking
 are positive; stresses are given as ``(σ11, σ22, σ12)`` in units of force per
 length (2-D), strains as ``(ε11, ε22, ε12)`` (dimensionless).
 """
@@ -50,7 +50,7 @@ def direction_forces_from_stress(stress, a: float = 1.0) -> np.ndarray:
 
 
 def stress_from_direction_forces(F, a: float = 1.0) -> np.ndarray:
-    """Eq. 4 (with σ22's coefficient corrected to √3/(2a), THEORY.md §3): inverse of eq. 5."""
+    """Eq. 4 (with σ22's coefficient corrected to √3/(2a), docs/theory.md, "Signs and units"): inverse of eq. 5."""
     F1, F2, F3 = np.asarray(F, dtype=np.float64)
     return np.array(
         [(2 * F1 + 0.5 * (F2 + F3)) / (a * SQRT3), SQRT3 * (F2 + F3) / (2 * a), (F2 - F3) / (2 * a)]

@@ -1,4 +1,6 @@
-"""Assembly of the linear programs P1/P2 (THEORY.md §2–3), vectorised with scipy.sparse.
+"""Assembly of the linear programs P1/P2, vectorised with scipy.sparse.
+
+See docs/theory.md, "Equilibrium as a pair of dual linear programs" and "Boundary conditions".
 
     P1:  maximise F·U  subject to  G U ≤ h0
     P2:  minimise h0·f subject to  Gᵀ f = F,  f ≥ 0
@@ -127,7 +129,7 @@ def assemble(sample: Sample, bc="periodic", stress=(1.0, 1.0, 0.0)) -> Problem:
     if isinstance(bc, Periodic) and min(sample.dims) < SMALL_PERIODIC_SIDE:
         warnings.warn(
             f"periodic cell {sample.dims[0]}x{sample.dims[1]} is small: below about {SMALL_PERIODIC_SIDE} discs per side "
-            "wrapping lattice lines dominate the optimum (THEORY.md §6); do not use it for statistics",
+            'wrapping lattice lines dominate the optimum (docs/theory.md, "Pitfalls"); do not use it for statistics',
             SmallCellWarning, stacklevel=2)
     if isinstance(bc, RigidWalls) and sample.kind == "rectangle":
         warnings.warn(

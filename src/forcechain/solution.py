@@ -24,7 +24,7 @@ class Solution:
     U : (m,) generalized displacements (length; ε dimensionless).
     active : (N,) bool, ``f_l > ACTIVE_RTOL · f_scale`` (never decided by gap).
     method : the solver's name; status : "optimal" or "failed"; message : human text.
-    certificate : the residuals of THEORY.md §2 and the isostaticity report.
+    certificate : the residuals and the isostaticity report (docs/theory.md, "The certificate").
     solve_seconds : wall time; iterations : solver iterations (steps for viscous).
     solver_version : e.g. "highspy 1.16.0".
     trajectory : optional record (dict of arrays) of an iterative method.

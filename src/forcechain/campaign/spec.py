@@ -271,7 +271,7 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
     for nx, ny in periodic:
         if min(nx, ny) < _SMALL_SIDE:
             warnings.warn(f"{src}: periodic cell {nx}x{ny} is small: below about {_SMALL_SIDE} discs per side wrapping "
-                          "lattice lines dominate the optimum (THEORY.md §6); do not use it for statistics",
+                          'lattice lines dominate the optimum (docs/theory.md, "Pitfalls"); do not use it for statistics',
                           SmallCellWarning, stacklevel=3)
 
     return CampaignSpec(name=name, seed=seed, samples=samples, bc=bc, stress=stress, alpha=alpha,
