@@ -8,13 +8,13 @@ own subprocess, so that the peak memory (max RSS) belongs to that measurement al
   above ``--highs-max-n`` discs and capped at ``--highs-time-limit`` seconds;
 * ``chol``     — one sparse Cholesky (analysis + numerical factorisation, same back end) of the
   final active set's stiffness ``G_CᵀG_C`` (disc block, +1e-12·diag for its mechanisms):
-  the cost of merely verifying an answer, the yardstick of issue 4;
+  the cost of merely verifying an answer, the yardstick of the targets in docs/benchmarks.md;
 * ``sweep``    — (``--sweep``) the paper's seven biaxial loads by ``solve_load_sweep``.
 
 Printed: a Markdown table with n, method, seconds, peak RSS, ratio to linprog (same run) and
 ratio to one factorisation. Ratios compare numbers measured in this run only.
 
-    python benchmarks/bench_solvers.py --sizes 32 100 112 316 --sweep 112
+    python benchmarks/bench_solvers.py --sizes 32 100 112 316 --sweep 112 --repeat 3   # docs/benchmarks.md
     python benchmarks/bench_solvers.py --sizes 1000 --highs-max-n 0
 """
 from __future__ import annotations

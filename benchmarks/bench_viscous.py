@@ -1,4 +1,4 @@
-"""Viscous dynamics (issue 3) beside the exact LP solvers, on the same samples, in the same run.
+"""Viscous dynamics beside the exact LP solvers, on the same samples, in the same run.
 
 For each boundary condition and size, one sample (seed given) is assembled and
 solved by ``viscous`` (ξ = 1/h², θ = 2/3 unless told otherwise), ``highs-ds``
@@ -8,7 +8,7 @@ then the medians per boundary condition. Times are wall seconds of
 ``forcechain.solve`` (assembly excluded), measured one after the other on the
 same machine; nothing is averaged over repeats.
 
-    python benchmarks/bench_viscous.py                    # the table of docs/benchmarks.md
+    python benchmarks/bench_viscous.py --max-steps 300    # the table of docs/benchmarks.md
     python benchmarks/bench_viscous.py --bc periodic --sizes 30x30,50x50 --seeds 1,2
     python benchmarks/bench_viscous.py --xi 1/h --max-steps 3000 --sizes 30x30
 """
