@@ -29,6 +29,7 @@ nav:
       - Plot from Python: howto/plotting.md
       - Export to ParaView: howto/paraview.md
   - Benchmarks: benchmarks.md
+  - Changelog: changelog.md
   - API reference: api.md
   - Cite: cite.md
 markdown_extensions:

@@ -68,6 +68,8 @@ def test_docs_build_strict(tmp_path):
     for name in ("export_vtk", "plot_force_network", "assemble", "Solution"):
         assert name in api, f"API reference lacks {name}"
     assert (site / "howto" / "paraview" / "index.html").exists()
+    changelog = (site / "changelog" / "index.html").read_text(encoding="utf-8")
+    assert "0.2.0" in changelog and "0.1.0" in changelog, "the changelog page shows the root CHANGELOG.md"
 
 
 # --------------------------------------------------------------------------- pointers into the docs
