@@ -129,28 +129,42 @@ def test_every_pointer_into_theory_names_one_of_its_sections():
 
 
 #: The settings whose measurements docs/benchmarks.md keeps ("Design decisions"), cited as
-#: ``docs/benchmarks.md, "ipm.proximal"``.
+#: ``docs/benchmarks.md, "ipm.proximal"``: every ``group.field`` entry must name a field of the group's settings
+#: class, and these fields (the tuned ones) must have an entry.
 SETTINGS = {
     "ipm": "proximal after_fail_iterations history_mu history_sets early_mu early_undecided early_undecided_max "
            "early_mending_iterations early_max_unknowns settle_mu large_settle_mu widen_max_undecided "
            "reduce_min_unknowns reduce_min_drop reduce_open reduce_readmit reduced_cg_iterations reduced_cg_tol "
-           "single_min_unknowns single_mu regularization correctors warm_mu warm_max_change",
+           "single_min_unknowns single_mu regularization correctors",
+    "sweep": "warm_mu warm_max_change",
     "exact": "schur_cond_max exact_residual_max near_carried bordered_max_contacts bordered_metis_max_contacts "
              "bordered_contact_block bordered_refine_gain update_max_columns update_max_border update_min_contacts "
-             "update_block_floats superlu_ordering",
-    "repair": "carried_rtol exact_rtol repair_progress repair_stalls repair_stall_min_contacts repair_first_take "
-              "chain_max_length",
+             "update_block_floats",
+    "repair": "carried_rtol exact_rtol progress stalls stall_min_contacts first_take chain_max_length",
     "pardiso": "parallel_min_unknowns two_level_min_unknowns pad_rhs",
-    "solve": "auto_ipm_min_contacts",
 }
 _BENCH_POINTER = re.compile(r'docs/benchmarks\.md,(?:\s|#)*\\?"([^"\\\n]+)\\?"')
 
 
+def _settings_classes():
+    from forcechain.solvers import settings as S
+    return {"ipm": S.IPMSettings, "sweep": S.SweepSettings, "exact": S.ExactSettings, "repair": S.RepairSettings,
+            "pardiso": S.PardisoSettings, "viscous": S.ViscousSettings}
+
+
 def test_benchmarks_page_has_an_entry_per_setting_and_pointers_into_it_resolve():
+    import dataclasses
     text = (DOCS / "benchmarks.md").read_text(encoding="utf-8")
     headings = {m.group(1) for m in _HEADING.finditer(text)}
     wanted = {f"{group}.{name}" for group, names in SETTINGS.items() for name in names.split()}
     assert wanted <= headings, f"docs/benchmarks.md lacks entries {sorted(wanted - headings)}"
+    classes = _settings_classes()
+    fields = {f"{g}.{f.name}" for g, cls in classes.items() for f in dataclasses.fields(cls)}
+    for g, names in SETTINGS.items():
+        assert {f"{g}.{n}" for n in names.split()} <= fields, f"SETTINGS names a field {g} does not have"
+    stale = sorted(h for h in headings if h.split(".")[0] in classes and "." in h and h not in fields
+                   and not h.endswith(("superlu_ordering", "disc_order")))
+    assert not stale, f"docs/benchmarks.md has entries for settings that do not exist: {stale}"
     bad = [f"{p.relative_to(ROOT)}: {m.group(0)!r}" for p, t in _text_files(POINTER_SOURCES)
            for m in _BENCH_POINTER.finditer(t) if m.group(1) not in headings]
     assert not bad, "pointers to entries docs/benchmarks.md does not have:\n" + "\n".join(bad)

@@ -1,4 +1,5 @@
-"""Solutions: certificate, the identities of THEORY.md §5, two HiGHS algorithms, invariances, a hand-solved case."""
+"""Solutions: certificate, the identities of docs/theory.md, "Identities that hold sample by sample", two HiGHS
+algorithms, invariances, a hand-solved case."""
 import dataclasses
 import re
 import warnings
@@ -79,7 +80,7 @@ def test_simplex_and_interior_point_agree(bc, make):
     np.testing.assert_array_equal(a.active, b.active)
     np.testing.assert_allclose(a.force, b.force, rtol=1e-8, atol=1e-10 * a.problem.force_scale)
     np.testing.assert_allclose(a.work, b.work, rtol=1e-10)
-    if bc != "pressure":  # with a free boundary ε is not unique (THEORY §6)
+    if bc != "pressure":  # with a free boundary ε is not unique (docs/theory.md, "Pitfalls")
         np.testing.assert_allclose(a.strain, b.strain, rtol=1e-6, atol=1e-12)
 
 

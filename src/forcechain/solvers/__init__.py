@@ -58,7 +58,7 @@ METHODS = {
 DEFAULT_METHOD = "ipm"
 AUTO_FALLBACK = "highs-ds"
 #: Below this many contacts "auto" goes straight to AUTO_FALLBACK, which is faster there (the two cross near
-#: 600–1000 contacts; docs/benchmarks.md, "auto_ipm_min_contacts").
+#: 600–1000 contacts; docs/benchmarks.md, "solve.auto_ipm_min_contacts").
 AUTO_IPM_MIN_CONTACTS = 1000
 
 

@@ -16,7 +16,7 @@ symmetric positive-definite system
     (Gᵀ Ξ(h) G) U̇ = F,        Ξ = diag ξ(h_l),        ḣ = −G U̇.
 
 As t → ∞ the velocities vanish, ``h_l → 0`` and ``f_l → f*_l`` on the active
-set C*, and the other gaps stay open (THEORY.md §7). With p = 2 this is the
+set C*, and the other gaps stay open (docs/theory.md, "The paper's method: viscous dynamics"). With p = 2 this is the
 continuous affine-scaling method for P1 (``Gᵀ H⁻² G`` is the affine-scaling
 metric and ``f = H⁻² G U̇`` its dual estimate): the paper's algorithm is an
 interior-point method in disguise.
@@ -90,7 +90,7 @@ closed with no force): ``S = {l : f_l > force_rtol · f_s}``. When the relative
 power ``P Δt / W`` (the fraction by which the last step increased the work)
 is below ``power_rtol`` and S has not changed over ``window`` steps, the
 driver hands S to :func:`forcechain.solvers.finish.finish`: the exact
-equilibrium on S and the certificate of THEORY.md §2. A certified answer is
+equilibrium on S and its certificate (docs/theory.md, "The certificate"). A certified answer is
 returned; otherwise the dynamics goes on (the force threshold is lowered
 tenfold, in case the answer has forces below it) and the exact solve is tried
 again ``window`` steps later. After ``max_steps`` steps the last attempt is

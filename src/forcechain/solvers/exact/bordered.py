@@ -77,8 +77,10 @@ def bordered_keys(Gw: sp.csr_matrix, n_strain: int, disc_order: np.ndarray | Non
     An order of the whole contact network's disc graph (the METIS order of the whole normal matrix, which
     an interior point has analysed anyway: :attr:`forcechain.solvers.linalg.NormalEquations.disc_order`)
     serves every set of its contacts: a separator of the whole graph separates each of its subgraphs.
-    It also gives less fill than each set's own METIS (docs/benchmarks.md, "exact.disc_order"). ``block``:
-    ``ExactSettings.bordered_contact_block``; ``pardiso``: the settings of the METIS ordering's factor.
+    It also gives less fill than each set's own METIS
+    (docs/benchmarks.md, "Exact solve: decisions that are no setting").
+
+    ``block``: ``ExactSettings.bordered_contact_block``; ``pardiso``: the settings of the METIS ordering's factor.
     """
     k, m = Gw.shape
     md = m - n_strain
