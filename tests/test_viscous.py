@@ -44,8 +44,8 @@ def _same_strain_up_to_a_mechanism(p, lp, vis):
 
     Found on periodic 30×30 seed 1000 under σ = (1, 1, 0): the active network has a shear
     mechanism (G_C dU = 0 with dε12 ≠ 0), which does no work (F·dU = 2Aσ12 dε12 = 0), so two
-    optimal solutions differ in ε12 by 1.9e-5 (18 %): ε is not unique there (docs/theory.md, "When the answer
-    is not unique").
+    optimal solutions differ in ε12 by 1.9e-5 (18 %): ε is not unique there
+    (docs/theory.md, "When the answer is not unique").
     """
     scale = np.max(np.abs(lp.strain))
     if np.allclose(vis.strain, lp.strain, rtol=0, atol=1e-8 * scale):
