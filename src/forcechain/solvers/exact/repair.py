@@ -190,12 +190,9 @@ def repair_rounds(problem, active, force, U, *, backend: str = "auto", exact: Ex
             pen = ~active & (gap < -1e-12 * hs)
             if neg.any() and float(force[neg].min()) >= -st.carried_rtol * fs:
                 # C carries the load (within the tolerance) and its contacts without force carry none to within
-                # it either: they leave C and no force changes. Swapping them for the overlapping contacts cycles:
-                # the overlaps are U's motions along C's mechanisms (rattlers, floppy groups), and a contact
-                # closed there carries no force in its turn. At 10⁶ discs (residual 5e-9, 40–65 forces within
-                # ±2e-9 f_s and 40–59 overlaps each round) seven swap rounds never certified; dropping them and
-                # closing the overlaps on U (below) certified in seven close rounds. On a pressure block a set
-                # carrying the load to 2.6e-15 with 9 such contacts had spent its whole budget on swaps too
+                # it either: they leave C and no force changes. Swapping them for the overlapping contacts cycles
+                # (the overlaps are U's motions along C's mechanisms, and a contact closed there carries no force
+                # in its turn: at 10⁶ discs seven swap rounds never certified, seven close rounds did)
                 active = active & ~neg
                 force = np.where(neg, 0.0, force)
                 neg = np.zeros_like(neg)
@@ -221,15 +218,9 @@ def repair_rounds(problem, active, force, U, *, backend: str = "auto", exact: Ex
             if stalls >= st.stalls and active.sum() > st.stall_min_contacts:
                 return  # the added contacts do not take up the load: this set is not almost right
             prev_worst = worst
-            # the load is not carried. The least-squares residual r = F − G_Cᵀ f stands for a mechanism v of
-            # C (G_C v = 0) along which the load does work F·v > 0: the primal simplex ratio test along it
-            # names what closes first and so must take up force, the first of t = gap / (G v) over G v > 0,
-            # for single contacts between held discs and for straight chains of free discs as a whole
-            rate = G @ residual_mechanism(problem, active, res)
-            t_close, ptr, members = closing_groups(problem, active, force, gap, rate, res, st.chain_max_length)
-            if t_close.size == 0:
+            pick = _first_to_close(problem, active, force, gap, res, take, st.chain_max_length)
+            if pick is None:
                 return
-            pick = members[:ptr[min(take, t_close.size)]]
             take *= 2
             new = active.copy()
             new[pick] = True
@@ -238,16 +229,10 @@ def repair_rounds(problem, active, force, U, *, backend: str = "auto", exact: Ex
             # unique on C (its mechanisms: rattlers, sideways slides, floppy groups), and the minimum-norm
             # correction from the method's U moved a mechanism into a neighbour: close the overlapping contacts
             # too, as constraints on U alone (cumulatively, so that a mended overlap stays mended), keep f
-            closing = pen if closing is None else closing | pen
-            f_closing, U1, msg = exact(active | closing, U)
-            if f_closing is None and (closing & ~pen).any():
-                # those closed in earlier rounds now close a self-stress with C and the present overlaps: close
-                # the present ones alone (a pressure hexagon of 9 rings needed it in its third round)
-                closing = pen
-                f_closing, U1, msg = exact(active | closing, U)
-            if f_closing is None:
+            closed_now = _close_on_U(exact, active, closing, pen, U)
+            if closed_now is None:
                 return  # the overlapping contacts cannot all be closed with C (a self-stress): give up
-            U = U1
+            closing, U, msg = closed_now
             yield active, force, U, (f"{msg} for U on C and {int(closing.sum())} overlapping contact(s); "
                                      f"active set mended in {r + 1} round(s)")
             continue
@@ -262,3 +247,33 @@ def repair_rounds(problem, active, force, U, *, backend: str = "auto", exact: Ex
             return
         active, force, U = new, f1, U1
         yield active, force, U, f"{msg}; active set mended in {r + 1} round(s)"
+
+
+def _first_to_close(problem, active, force, gap, res, take: int, chain_max_length: int):
+    """The contacts of the first ``take`` groups that close along the residual mechanism, or None.
+
+    The load is not carried: the least-squares residual r = F − G_Cᵀ f stands for a mechanism v of C
+    (G_C v = 0) along which the load does work F·v > 0. The primal simplex ratio test along it names what
+    closes first and so must take up force, the first of t = gap / (G v) over G v > 0, for single contacts
+    between held discs and for straight chains of free discs as a whole (:func:`closing_groups`)."""
+    rate = problem.G @ residual_mechanism(problem, active, res)
+    t_close, ptr, members = closing_groups(problem, active, force, gap, rate, res, chain_max_length)
+    if t_close.size == 0:
+        return None
+    return members[:ptr[min(take, t_close.size)]]
+
+
+def _close_on_U(exact, active, closing, pen, U):
+    """Close the overlapping contacts ``pen`` (with those closed in earlier rounds, ``closing``) as constraints
+    on U alone, C and its forces kept: ``(closing, U, message)``, or None when they close a self-stress with C.
+
+    When those closed before close a self-stress with C and the present overlaps, the present ones alone are
+    closed (a pressure hexagon of 9 rings needed it in its third round)."""
+    closing = pen if closing is None else closing | pen
+    f_closing, U1, msg = exact(active | closing, U)
+    if f_closing is None and (closing & ~pen).any():
+        closing = pen
+        f_closing, U1, msg = exact(active | closing, U)
+    if f_closing is None:
+        return None
+    return closing, U1, msg
