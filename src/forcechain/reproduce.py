@@ -44,25 +44,18 @@ from pathlib import Path
 
 import numpy as np
 
+from . import published
 from .errors import InputError, SolverError
 from .mechanics import SQRT3
 
-#: Published values (section 6 and fig. 3 of the paper); None = given without uncertainty.
-PAPER = {
-    "active_fraction": (0.393, 0.003),
-    "lambda_over_alpha": (0.344, 0.003),
-    "k_packing": (0.312, 0.006),
-    "tail_amplitude": (0.92, None),
-    "tail_exponent": (1.5, None),
-    "tail_rate": (1.28, None),
-    "tail_amplitude_fixed_exponent": (0.92, None),  # fig. 3's fit, read with its β = 1.5 held fixed
-    "tail_rate_fixed_exponent": (1.28, None),
-    "rve_length": (10.0, None),
-}
+#: Published values by summary key: (value, error or None), read from :mod:`forcechain.published`.
+PAPER = {k: v.pair for k, v in published.VALUES.items()}
+PAPER["tail_amplitude_fixed_exponent"] = published.TAIL_AMPLITUDE.pair  # fig. 3's fit, read with its β held fixed
+PAPER["tail_rate_fixed_exponent"] = published.TAIL_RATE.pair
 #: A bounded BC's p(f) joins the tail fit when its χ²/bin against the periodic cells is at most this.
 TAIL_AGREEMENT = 2.0
 #: The tail fit with β held at the paper's value (C, β, γ are nearly degenerate; this pins γ).
-TAIL_FIXED_EXPONENT = 1.5
+TAIL_FIXED_EXPONENT = published.TAIL_EXPONENT.value
 #: Bootstrap of the tail fit over samples: replicates, seed, and the fewest samples per BC it needs.
 TAIL_BOOTSTRAP = 200
 TAIL_BOOTSTRAP_SEED = 20240501
@@ -72,7 +65,7 @@ TAIL_BOOTSTRAP_MIN_SAMPLES = 4
 CORRELATION_RMAX = 15.0
 
 #: Paper values stated only as an order of magnitude ("l ~ 10a"): no z, a ratio instead.
-APPROXIMATE = {"rve_length"}
+APPROXIMATE = {k for k, v in published.VALUES.items() if v.approximate}
 
 
 # --------------------------------------------------------------------------- scales
@@ -154,8 +147,8 @@ def get_scale(scale) -> Scale:
 
 
 def biaxial_loads() -> list[tuple[float, float, float]]:
-    from .analysis.biaxial import PAPER_RATIOS, biaxial_stress
-    return [biaxial_stress(r) for r in PAPER_RATIOS]
+    from .analysis.biaxial import biaxial_stress
+    return [biaxial_stress(r) for r in published.BIAXIAL_RATIOS]
 
 
 def campaign_specs(scale) -> dict:

@@ -11,14 +11,14 @@ solving (the callers hand in solutions or campaign summaries).
 * :mod:`.rve` — stress correlation length, disturbance attenuation, wall depth;
 * :mod:`.biaxial` — loads of section 7, envelope φ = 0, asymptotes (figs. 5, 6).
 """
-from .biaxial import (PAPER_RATIOS, asymptotes, biaxial_stress, convexity_violations, envelope_curve,
+from .biaxial import (asymptotes, biaxial_stress, convexity_violations, envelope_curve,
                       tangent_polygon, tangent_segment, wrapping_line_bounds)
 from .finite_size import (DEFAULT_METHODS, FiniteSizeResult, Limit, equivalent_p, finite_size_limits,
                           limit_of_table, size_table)
 from .fits import (ExponentialFit, LinearFit, Mean, exponential_fit, sample_stats, weighted_linear_fit,
                    weighted_polynomial_intercept,
                    weighted_mean, z_score)
-from .forces import (PAPER_TAIL, ForceDensity, TailFit, contact_midpoints, density_distance, distance_from_boundary,
+from .forces import (ForceDensity, TailFit, contact_midpoints, density_distance, distance_from_boundary,
                      fit_tail, force_density, paper_tail)
 from .rve import (Profile, attenuation_length, chain_correlation, window_rve_size, boundary_depth, correlation_function, correlation_length,
                   disc_stress, integral_length, merge_correlations, periodic_distance, radial_profile,
@@ -26,14 +26,14 @@ from .rve import (Profile, attenuation_length, chain_correlation, window_rve_siz
 from .strain import PHI0, cell_area, isotropic_strain_ratio, k_from_lambda, packing_fraction, packing_k
 
 __all__ = [
-    "PAPER_RATIOS", "asymptotes", "biaxial_stress", "convexity_violations", "envelope_curve",
+    "asymptotes", "biaxial_stress", "convexity_violations", "envelope_curve",
     "tangent_polygon", "tangent_segment", "wrapping_line_bounds",
     "DEFAULT_METHODS", "FiniteSizeResult", "Limit", "equivalent_p", "finite_size_limits",
     "limit_of_table", "size_table",
     "ExponentialFit", "LinearFit", "Mean", "exponential_fit", "sample_stats", "weighted_linear_fit",
     "weighted_polynomial_intercept",
     "weighted_mean", "z_score",
-    "PAPER_TAIL", "ForceDensity", "TailFit", "contact_midpoints", "density_distance", "distance_from_boundary", "fit_tail",
+    "ForceDensity", "TailFit", "contact_midpoints", "density_distance", "distance_from_boundary", "fit_tail",
     "force_density", "paper_tail",
     "Profile", "attenuation_length", "chain_correlation", "window_rve_size", "boundary_depth", "correlation_function", "correlation_length",
     "disc_stress", "integral_length", "merge_correlations", "periodic_distance", "radial_profile",

@@ -23,16 +23,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..mechanics import SQRT3
-
-#: The seven load ratios r = σ11/σ22 of the paper (1 is the isotropic case).
-PAPER_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, SQRT3, 3.0, 10.0)
-
+from .. import published
 
 def biaxial_stress(r: float, total: float = 2.0) -> tuple[float, float, float]:
     """(σ11, σ22, 0) with σ11/σ22 = r and σ11 + σ22 = total."""
     r = float(r)
-    if not (np.isfinite(r) and r > 1.0 / 3.0):
+    if not (np.isfinite(r) and r > published.SUSTAINABLE_RATIO_MIN):
         raise InputError(f"load ratio r = {r!r} cannot be carried: eq. 11 needs r = σ11/σ22 > 1/3")
     return (total * r / (1.0 + r), total / (1.0 + r), 0.0)
 
@@ -43,8 +39,9 @@ def asymptotes(alpha: float = 1.0) -> dict:
     ``r → ∞``: every C_1 contact closes, ``ε11 = α/2``;
     ``r → 1/3``: every C_2, C_3 contact closes, ``ε22 = 2α/3 − ε11/3``.
     """
-    return {"r_inf": {"eps11": alpha / 2.0},
-            "r_third": {"intercept": 2.0 * alpha / 3.0, "slope": -1.0 / 3.0}}
+    return {"r_inf": {"eps11": published.ASYMPTOTE_EPS11_OVER_ALPHA * alpha},
+            "r_third": {"intercept": published.ASYMPTOTE_EPS22_INTERCEPT * alpha,
+                        "slope": published.ASYMPTOTE_EPS22_SLOPE}}
 
 
 def _theta(s11, s22):

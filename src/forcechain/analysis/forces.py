@@ -24,16 +24,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError, SolverError
 from ..mechanics import DIRECTIONS
-
-#: The paper's tail fit of fig. 3, f ≥ 2 in units of aP: p(f) = 0.92 f^1.5 exp(−1.28 f).
-PAPER_TAIL = {"amplitude": 0.92, "exponent": 1.5, "rate": 1.28, "fmin": 2.0}
-
-
-def paper_tail(f):
-    """The paper's fig. 3 fit ``0.92 f^1.5 exp(−1.28 f)`` (f in units of aP)."""
-    f = np.asarray(f, dtype=np.float64)
-    return PAPER_TAIL["amplitude"] * f ** PAPER_TAIL["exponent"] * np.exp(-PAPER_TAIL["rate"] * f)
-
+from ..published import paper_tail  # noqa: F401 - the paper's fig. 3 curve, re-exported
 
 # --------------------------------------------------------------------------- geometry
 

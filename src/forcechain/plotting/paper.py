@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import published
 
 BC_STYLE = {"walls": dict(marker="x", label="rigid rough walls"),
             "periodic": dict(marker="s", mfc="none", label="periodic"),
@@ -62,27 +63,24 @@ def _finite_size_panel(ax, fsr, ylabel, paper=None):
 
 def fig2(res, scale):
     """N*/N against 1/p for the three BCs, error bars one sample-to-sample std, fits and limit."""
-    from ..reproduce import PAPER
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    _finite_size_panel(ax, res["data"]["active_fraction"], "N*/N", PAPER["active_fraction"])
+    _finite_size_panel(ax, res["data"]["active_fraction"], "N*/N", published.ACTIVE_FRACTION.pair)
     ax.set_title("fig. 2 — proportion of active contacts (error bars: 1 sample-to-sample std)", fontsize=9)
     return fig
 
 
 def figS2(res, scale):
     """λ/α against 1/p (same procedure as fig. 2)."""
-    from ..reproduce import PAPER
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    _finite_size_panel(ax, res["data"]["lambda"], "λ/α = (ε11 + ε22)/2α", PAPER["lambda_over_alpha"])
+    _finite_size_panel(ax, res["data"]["lambda"], "λ/α = (ε11 + ε22)/2α", published.LAMBDA_OVER_ALPHA.pair)
     ax.set_title("isotropic strain λ/α against 1/p", fontsize=9)
     return fig
 
 
 def fig3(res, scale):
     """log10 p(f) in units of aP (boundary layer discarded), per BC, with the paper's and our tail fits."""
-    from ..analysis.forces import paper_tail
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
     pdf = res["data"]["pdf"]
@@ -92,7 +90,8 @@ def fig3(res, scale):
                     mfc=st.get("mfc"), color=BC_COLOR.get(bc), ms=3.5, capsize=0, lw=0.6,
                     label=f"{st.get('label', bc)} ({int(d.counts.sum())} forces)")
     ff = np.linspace(2.0, pdf["all"].edges[-1], 300)
-    ax.plot(ff, np.log10(paper_tail(ff)), ":", color="k", lw=1.5, label="paper (f ≥ 2): 0.92 f^1.5 exp(−1.28 f)")
+    ax.plot(ff, np.log10(published.paper_tail(ff)), ":", color="k", lw=1.5, label=f"paper (f ≥ {published.TAIL_FMIN:g}): "
+            f"{published.TAIL_AMPLITUDE.value:g} f^{published.TAIL_EXPONENT.value:g} exp(−{published.TAIL_RATE.value:g} f)")
     tail = res["data"].get("tail")
     if tail is not None:
         fz = ff[ff >= tail.fmin]
@@ -265,7 +264,7 @@ def figS1(res, scale):
             dd = np.linspace(0, p.r[ok].max(), 200)
             ax.plot(dd, w["fit_active"](dd), "-", color=BC_COLOR.get(bc), lw=0.8,
                     label=f"l = {w['fit_active'].length:.2f} ± {w['fit_active'].length_err:.2f}, y∞ = {w['fit_active'].offset:.3f}")
-    ax.axhline(0.393, color="0.6", ls=":", label="0.393 (paper bulk)")
+    ax.axhline(published.ACTIVE_FRACTION.value, color="0.6", ls=":", label=f"{published.ACTIVE_FRACTION.value:g} (paper bulk)")
     ax.set_xlabel("distance of the contact from the boundary / a")
     ax.set_ylabel("N*/N")
     ax.set_title("(c) depth of the wall effect", fontsize=9)
