@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from .. import published
+from ..lines import bond_lines
 
 def biaxial_stress(r: float, total: float = 2.0) -> tuple[float, float, float]:
     """(σ11, σ22, 0) with σ11/σ22 = r and σ11 + σ22 = total."""
@@ -145,7 +146,7 @@ def wrapping_line_bounds(n_discs: int, bond_i, bond_j, bond_dir, h0, spacing: fl
     """Upper bounds on λ1, λ2, λ3 set by the closed lattice lines of a periodic cell.
 
     In a periodic cell the bonds of one direction k form closed lines (cycles
-    of the map i → j along n_k). Around a closed line the fluctuations cancel,
+    of the map i → j along n_k, found by :func:`forcechain.lines.bond_lines`). Around a closed line the fluctuations cancel,
     so ``Σ_line δu_l = (line length) · a λ_k`` and ``h ≥ 0`` gives
     ``λ_k ≤ mean over the line of h0_l / a`` for every line: the weakest
     line caps λ_k. When a load drives λ_k onto this cap, that straight line is
@@ -161,28 +162,18 @@ def wrapping_line_bounds(n_discs: int, bond_i, bond_j, bond_dir, h0, spacing: fl
     bj = np.asarray(bond_j, dtype=np.int64)
     bk = np.asarray(bond_dir, dtype=np.int64)
     h = np.asarray(h0, dtype=np.float64) / spacing
+    line = bond_lines(n_discs, bi, bj, bk)
     caps = np.full(3, np.nan)
     for k in (1, 2, 3):
         m = bk == k
         if m.sum() != n_discs:
             continue
         nxt = np.full(n_discs, -1, dtype=np.int64)
-        gap = np.zeros(n_discs)
         nxt[bi[m]] = bj[m]
-        gap[bi[m]] = h[m]
-        if np.any(nxt < 0) or np.unique(nxt).size != n_discs:
+        if np.any(nxt < 0) or np.unique(nxt).size != n_discs:  # not one bond in and one out at every disc
             continue
-        label = np.full(n_discs, -1, dtype=np.int64)
-        best = np.inf
-        for start in range(n_discs):
-            if label[start] >= 0:
-                continue
-            s, cnt, i = 0.0, 0, start
-            while label[i] < 0:
-                label[i] = start
-                s += gap[i]
-                cnt += 1
-                i = nxt[i]
-            best = min(best, s / cnt)
-        caps[k - 1] = best
+        lab = line[m]
+        count = np.bincount(lab)
+        used = count > 0
+        caps[k - 1] = float(np.min(np.bincount(lab, weights=h[m])[used] / count[used]))
     return caps
