@@ -7,7 +7,8 @@ import pytest
 
 import forcechain as fc
 from forcechain.cli import main
-from forcechain.export import TUBE_RADIUS_MAX, disc_stress, export_vtk
+from forcechain.analysis.rve import disc_stress
+from forcechain.export import TUBE_RADIUS_MAX, export_vtk
 from forcechain.io import read_h5, write_solution
 
 if os.environ.get("CI"):  # in CI the reader must be there (the test extra installs vtk)
@@ -116,8 +117,8 @@ def test_disc_stresses_average_to_eq3_in_a_periodic_cell(persol, tmp_path):
 
 def test_disc_stress_of_one_horizontal_contact_by_hand():
     # one contact along n1 with f = 2 between discs 0 and 1, a = 1: σ_xx = f (a/2) / (a²√3/2) = 2/√3 on both
-    sig = disc_stress(3, [0], [1], [1], [2.0], 1.0)
-    np.testing.assert_allclose(sig[0], [[2 / np.sqrt(3), 0], [0, 0]])
+    sig = disc_stress(3, [0], [1], [1], [2.0], 1.0)  # (σ11, σ22, σ12) of each disc
+    np.testing.assert_allclose(sig[0], [2 / np.sqrt(3), 0, 0])
     np.testing.assert_allclose(sig[1], sig[0])
     np.testing.assert_array_equal(sig[2], 0)
 
@@ -193,5 +194,7 @@ def test_export_errors_name_the_argument(hexfile, tmp_path, capsys):
         export_vtk(hexfile, tmp_path / "x.vtp", periodic_wrap="both")
     with pytest.raises(fc.InputError, match="cannot export an object of type int"):
         export_vtk(3, tmp_path / "x.vtp")
+    with pytest.raises(fc.InputError, match="cannot export a bare Sample"):
+        export_vtk(fc.hexagon(3, seed=0), tmp_path / "x.vtp")
     assert main(["export", str(tmp_path / "missing.h5"), "--vtk", str(tmp_path / "x.vtp")]) == 2
     assert "does not exist" in capsys.readouterr().err

@@ -13,7 +13,8 @@ spacing ``a``, as in the solution). Point data:
   ASD displacements scale with α; only the parts the theory makes unique are
   meaningful (rattlers and chain discs slide freely, THEORY.md §2);
 * ``stress`` — 9 components (a 3×3 tensor, row major, zz = 0): the
-  Love–Weber disc stress ``σ_i = (1/V_i) Σ_{l∋i} f_l (a/2) n_l⊗n_l`` with
+  Love–Weber disc stress of :func:`forcechain.analysis.rve.disc_stress`,
+  ``σ_i = (1/V_i) Σ_{l∋i} f_l (a/2) n_l⊗n_l`` with
   ``V_i = a²√3/2`` the disc's Voronoi cell. Sign: compression positive (the
   package's convention, f_l ≥ 0 pushes the discs apart), units of force per
   length, the units of the imposed stress. Only contacts of the problem count:
@@ -62,7 +63,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .mechanics import DIRECTIONS, SQRT3
+from .mechanics import DIRECTIONS
 
 PERIODIC_WRAP_MODES = ("skip", "split")
 
@@ -73,53 +74,6 @@ _VTK_TYPES = {
     np.dtype("<f8"): "Float64", np.dtype("<f4"): "Float32", np.dtype("<i8"): "Int64",
     np.dtype("<i4"): "Int32", np.dtype("<i1"): "Int8", np.dtype("<u1"): "UInt8",
 }
-
-
-# --------------------------------------------------------------------------- data
-
-def _network_data(obj) -> dict:
-    """Plain arrays from a Solution, a read_h5 dict or a path to a solution file."""
-    from .solution import Solution
-
-    if isinstance(obj, (str, os.PathLike)):
-        from .io import read_h5
-        obj = read_h5(obj)
-    if isinstance(obj, Solution):
-        p, s = obj.problem, obj.problem.sample
-        return {"x": s.x, "delta": s.delta, "spacing": s.spacing, "box": s.box, "u": obj.displacement,
-                "i": p.contact_i, "j": p.contact_j, "dir": p.contact_dir, "force": obj.force,
-                "gap": obj.gap, "h0": p.h0, "active": obj.active, "stress": p.stress}
-    if isinstance(obj, dict) and "discs" in obj and "contacts" in obj:
-        d, c, a = obj["discs"], obj["contacts"], obj["attrs"]
-        spacing = float(a["spacing"])
-        box = None
-        if str(a["sample_kind"]) == "periodic":
-            nx, ny = (int(v) for v in np.atleast_1d(a["dims"]))
-            box = np.array([nx, ny * SQRT3 / 2]) * spacing
-        return {"x": np.column_stack([d["x"], d["y"]]), "delta": d["delta"], "spacing": spacing, "box": box,
-                "u": d["u"], "i": c["i"], "j": c["j"], "dir": c["direction"], "force": c["force"],
-                "gap": c["gap"], "h0": c["h0"], "active": np.asarray(c["active"], dtype=bool),
-                "stress": np.asarray(a["stress"], dtype=np.float64)}
-    raise InputError(f"cannot export an object of type {type(obj).__name__}: give a solution file path, "
-                     "a Solution or the dict of forcechain.io.read_h5")
-
-
-def disc_stress(x_count: int, contact_i, contact_j, contact_dir, force, spacing: float = 1.0) -> np.ndarray:
-    """Love–Weber stress of every disc, shape (n, 2, 2), compression positive (force per length).
-
-    ``σ_i = (1/V_i) Σ_{l∋i} f_l (a/2) n_l⊗n_l``, ``V_i = a²√3/2``: each contact
-    force acts at the contact point a/2 from the centre along ±n_l, and both
-    signs give the same n_l⊗n_l. Only the contacts passed in are counted.
-    """
-    n_l = DIRECTIONS[np.asarray(contact_dir, dtype=np.int64) - 1]
-    f = np.asarray(force, dtype=np.float64)
-    nn = n_l[:, :, None] * n_l[:, None, :]                     # (N, 2, 2)
-    w = (f * 0.5 * spacing)[:, None] / (spacing * spacing * SQRT3 / 2)
-    out = np.zeros((x_count, 4))
-    contrib = w * nn.reshape(-1, 4)
-    for ends in (contact_i, contact_j):
-        np.add.at(out, np.asarray(ends, dtype=np.int64), contrib)
-    return out.reshape(x_count, 2, 2)
 
 
 # --------------------------------------------------------------------------- XML writing
@@ -166,22 +120,30 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
     """
     if periodic_wrap not in PERIODIC_WRAP_MODES:
         raise InputError(f"periodic_wrap = {periodic_wrap!r} is unknown: use 'skip' or 'split'")
-    d = _network_data(h5_path_or_solution)
+    from .analysis.rve import disc_stress
+    from .io import solution_arrays
+
+    d = solution_arrays(h5_path_or_solution, action="export")
+    if not d.has_contacts:
+        raise InputError("cannot export a bare Sample: give a solution file path, a Solution or the dict of "
+                         "forcechain.io.read_h5")
     out_path = Path(out_path)
     if out_path.suffix.lower() != ".vtp":
         raise InputError(f"output {str(out_path)!r} must end in .vtp (VTK XML PolyData)")
-    x, a = np.asarray(d["x"], dtype=np.float64), float(d["spacing"])
+    x, a = np.asarray(d.x, dtype=np.float64), float(d.spacing)
     n = x.shape[0]
-    ci, cj = np.asarray(d["i"], dtype=np.int64), np.asarray(d["j"], dtype=np.int64)
-    cdir = np.asarray(d["dir"], dtype=np.int64)
-    force = np.asarray(d["force"], dtype=np.float64)
+    ci, cj = np.asarray(d.i, dtype=np.int64), np.asarray(d.j, dtype=np.int64)
+    cdir = np.asarray(d.direction, dtype=np.int64)
+    force = np.asarray(d.force, dtype=np.float64)
 
-    # disc (point) data
-    sig = disc_stress(n, ci, cj, cdir, force, a)
+    # disc (point) data: the Love–Weber stress (σ11, σ22, σ12) of each disc as a 3×3 tensor
+    s3 = disc_stress(n, ci, cj, cdir, force, a)
     stress9 = np.zeros((n, 3, 3))
-    stress9[:, :2, :2] = sig
+    stress9[:, 0, 0], stress9[:, 1, 1] = s3[:, 0], s3[:, 1]
+    stress9[:, 0, 1] = stress9[:, 1, 0] = s3[:, 2]
+    sig = stress9[:, :2, :2]
     u3 = np.zeros((n, 3))
-    u3[:, :2] = d["u"]
+    u3[:, :2] = d.u
 
     # contacts (cells), wrapping ones skipped or split
     wrap = np.hypot(*(x[cj] - x[ci]).T) > 1.5 * a
@@ -211,16 +173,16 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
             return arr
         return np.concatenate([arr, np.zeros((extra.shape[0],) + arr.shape[1:], dtype=arr.dtype)])
 
-    delta = np.asarray(d["delta"], dtype=np.float64)
+    delta = np.asarray(d.delta, dtype=np.float64)
     fmax = float(force.max(initial=0.0)) or 1.0
     point_data = {
         "diameter": pad(a * (1.0 - delta)), "delta": pad(delta), "displacement": pad(u3),
         "stress": pad(stress9.reshape(n, 9)), "pressure": pad(0.5 * (sig[:, 0, 0] + sig[:, 1, 1])),
     }
     cell_data = {
-        "force": force[rows], "gap": np.asarray(d["gap"], dtype=np.float64)[rows],
-        "h0": np.asarray(d["h0"], dtype=np.float64)[rows], "direction": cdir[rows].astype(np.int8),
-        "active": np.asarray(d["active"], dtype=bool)[rows], "contact_index": rows.astype(np.int64),
+        "force": force[rows], "gap": np.asarray(d.gap, dtype=np.float64)[rows],
+        "h0": np.asarray(d.h0, dtype=np.float64)[rows], "direction": cdir[rows].astype(np.int8),
+        "active": np.asarray(d.active, dtype=bool)[rows], "contact_index": rows.astype(np.int64),
         "half": half,
         "tube_radius": TUBE_RADIUS_MAX * a * force[rows] / fmax,
     }
@@ -228,7 +190,7 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
     parts = ['<?xml version="1.0"?>\n',
              '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">\n',
              "<PolyData>\n<FieldData>\n",
-             _data_array("imposed_stress", np.asarray(d["stress"], dtype=np.float64)[None, :], ascii),
+             _data_array("imposed_stress", np.asarray(d.stress, dtype=np.float64)[None, :], ascii),
              _data_array("spacing", np.array([a]), ascii),
              "</FieldData>\n",
              f'<Piece NumberOfPoints="{n_pts}" NumberOfVerts="0" NumberOfLines="{n_lines}" '

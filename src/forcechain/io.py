@@ -12,17 +12,25 @@ Layout (``forcechain solve --out`` and every campaign sample file):
   stress, method, tol), the summary numbers (JSON in ``summary``), the
   certificate (JSON in ``certificate``) and provenance (package, solver and
   dependency versions, host, time), plus any ``extra`` attributes given.
+
+:func:`solution_arrays` turns any of the package's ways of holding a solution
+(a :class:`~forcechain.solution.Solution`, the dict of :func:`read_h5`, a path
+to a file, or a bare :class:`~forcechain.lattice.Sample`) into one frozen
+:class:`SolutionArrays`; the exporter, the plots and ``reproduce`` all read
+solutions through it.
 """
 from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from .errors import InputError
+from .mechanics import SQRT3
 from .provenance import provenance
 
 FORMAT_VERSION = 1
@@ -137,12 +145,12 @@ def load_solution(path, *, tol: float | None = None):
     d = read_h5(path)
     a = d["attrs"]
     dims = tuple(int(v) for v in np.atleast_1d(a["dims"]))
-    sample = build(str(a["sample_kind"]), dims, delta=d["discs"]["delta"], spacing=float(a["spacing"]))
     alpha = float(a["alpha"])
     seed = int(a["seed"])
-    object.__setattr__(sample, "alpha", None if np.isnan(alpha) else alpha)
-    object.__setattr__(sample, "seed", None if seed < 0 else seed)
-    object.__setattr__(sample, "spawn_key", tuple(int(k) for k in np.atleast_1d(a.get("seed_spawn_key", ()))))
+    # the geometry from the lattice builder, then the draw's record (δ came from the file, not from the seed)
+    sample = replace(build(str(a["sample_kind"]), dims, delta=d["discs"]["delta"], spacing=float(a["spacing"])),
+                     alpha=None if np.isnan(alpha) else alpha, seed=None if seed < 0 else seed,
+                     spawn_key=tuple(int(k) for k in np.atleast_1d(a.get("seed_spawn_key", ()))))
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -154,3 +162,89 @@ def load_solution(path, *, tol: float | None = None):
     traj = d.get("trajectory")
     return Solution(problem, f, U, active, str(a["method"]), str(a["status"]), str(a["message"]), cert,
                     float(a["solve_seconds"]), int(d["summary"].get("iterations", 0)), str(a["solver_version"]), traj)
+
+
+# --------------------------------------------------------------------------- one view of a solution
+
+@dataclass(frozen=True, eq=False)
+class SolutionArrays:
+    """The plain arrays of a solution, whatever it was handed in as (:func:`solution_arrays`).
+
+    Geometry (always): ``kind`` ("periodic", "rectangle", "hexagon"), ``dims``,
+    ``spacing`` a, ``alpha`` (None when unknown), ``x`` (n, 2) disc centres,
+    ``delta`` (n,), ``box`` (2,) periodic cell lengths or None.
+    Solution (None for a bare Sample): ``bc`` name, imposed ``stress``
+    (σ11, σ22, σ12), per contact ``i``, ``j``, ``direction`` (1, 2, 3), ``force``,
+    ``gap``, ``h0``, ``active`` (bool), and per disc ``u`` (n, 2) displacements.
+    Units are those of the solution (lengths in a's units, forces in σ·a).
+    """
+
+    kind: str
+    dims: tuple
+    spacing: float
+    alpha: float | None
+    x: np.ndarray
+    delta: np.ndarray
+    box: np.ndarray | None
+    bc: str | None = None
+    stress: np.ndarray | None = None
+    i: np.ndarray | None = None
+    j: np.ndarray | None = None
+    direction: np.ndarray | None = None
+    force: np.ndarray | None = None
+    gap: np.ndarray | None = None
+    h0: np.ndarray | None = None
+    active: np.ndarray | None = None
+    u: np.ndarray | None = None
+
+    @property
+    def n_discs(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def has_contacts(self) -> bool:
+        """True for a solution (contacts and forces), False for a bare sample."""
+        return self.force is not None
+
+
+def _f64(v):
+    return None if v is None else np.asarray(v, dtype=np.float64)
+
+
+def solution_arrays(obj, *, action: str = "read") -> SolutionArrays:
+    """The :class:`SolutionArrays` of a Solution, a :func:`read_h5` dict, a path to a solution file or a Sample.
+
+    A path is read with :func:`read_h5` (not re-solved, not re-certified). A
+    Sample gives its geometry only (the contact fields are None). ``action``
+    names what the caller does, for the error on any other input
+    ("cannot export an object of type int: …").
+    """
+    from .lattice import Sample
+    from .solution import Solution
+
+    if isinstance(obj, (str, os.PathLike)):
+        obj = read_h5(obj)
+    if isinstance(obj, Sample):
+        return SolutionArrays(obj.kind, tuple(obj.dims), float(obj.spacing), obj.alpha, obj.x, obj.delta, obj.box)
+    if isinstance(obj, Solution):
+        p, s = obj.problem, obj.problem.sample
+        return SolutionArrays(s.kind, tuple(s.dims), float(s.spacing), s.alpha, s.x, s.delta, s.box, p.bc.name,
+                              _f64(p.stress), p.contact_i, p.contact_j, p.contact_dir, obj.force, obj.gap, p.h0,
+                              np.asarray(obj.active, dtype=bool), obj.displacement)
+    if isinstance(obj, dict) and "discs" in obj and "attrs" in obj:
+        d, a, c = obj["discs"], obj["attrs"], obj.get("contacts", {})
+        spacing = float(a.get("spacing", 1.0))
+        kind = str(a.get("sample_kind", ""))
+        dims = tuple(int(v) for v in np.atleast_1d(a.get("dims", ())))
+        alpha = float(a.get("alpha", np.nan))
+        box = None
+        if kind == "periodic":
+            nx, ny = dims
+            box = np.array([nx, ny * SQRT3 / 2]) * spacing
+        return SolutionArrays(kind, dims, spacing, None if np.isnan(alpha) else alpha,
+                              np.column_stack([d["x"], d["y"]]), np.asarray(d["delta"], dtype=np.float64), box,
+                              None if "bc" not in a else str(a["bc"]), _f64(a.get("stress")),
+                              c.get("i"), c.get("j"), c.get("direction"), c.get("force"), c.get("gap"), c.get("h0"),
+                              None if c.get("active") is None else np.asarray(c["active"], dtype=bool), d.get("u"))
+    raise InputError(f"cannot {action} an object of type {type(obj).__name__}: give a solution file path, "
+                     "a Solution, the dict of forcechain.io.read_h5 or a Sample")

@@ -237,25 +237,19 @@ def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) ->
 def _read(path) -> dict:
     """Per-contact and per-disc arrays of one stored sample (+ its rebuilt geometry)."""
     from .analysis.forces import contact_midpoints, distance_from_boundary
-    from .io import read_h5
+    from .io import solution_arrays
     from .lattice import build
-    d = read_h5(path)
-    a = d["attrs"]
-    dims = tuple(int(v) for v in np.atleast_1d(a["dims"]))
-    kind = str(a["sample_kind"])
-    spacing = float(a["spacing"])
-    sample = build(kind, dims, delta=d["discs"]["delta"], spacing=spacing)
+    d = solution_arrays(path)
+    sample = build(d.kind, d.dims, delta=d.delta, spacing=d.spacing)
     x = sample.x
-    c = d["contacts"]
-    mid = contact_midpoints(x, c["i"], c["direction"], spacing)
-    if kind == "periodic":
+    mid = contact_midpoints(x, d.i, d.direction, d.spacing)
+    if d.kind == "periodic":
         dist = np.full(mid.shape[0], np.inf)
     else:
         dist = distance_from_boundary(mid, x[sample.perimeter])
-    return {"sample": sample, "x": x, "delta": sample.delta, "i": c["i"], "j": c["j"], "dir": c["direction"],
-            "force": c["force"], "active": c["active"].astype(bool), "mid": mid, "dist": dist,
-            "bc": str(a["bc"]), "stress": np.asarray(a["stress"], dtype=np.float64),
-            "alpha": float(a["alpha"]), "box": sample.box, "spacing": spacing, "summary": d.get("summary", {})}
+    return {"sample": sample, "x": x, "delta": sample.delta, "i": d.i, "j": d.j, "dir": d.direction,
+            "force": d.force, "active": d.active, "mid": mid, "dist": dist, "bc": d.bc, "stress": d.stress,
+            "alpha": float("nan") if d.alpha is None else d.alpha, "box": sample.box, "spacing": d.spacing}
 
 
 def _perturb_one(args):

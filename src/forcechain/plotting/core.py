@@ -11,8 +11,11 @@ Inputs are the package's own objects or plain data:
 
 * a :class:`~forcechain.lattice.Sample`;
 * a :class:`~forcechain.solution.Solution`;
-* the dict returned by :func:`forcechain.io.read_h5` (no re-solve, no
-  re-certification: the quickest way to look at a file).
+* the dict returned by :func:`forcechain.io.read_h5`, or the path of a
+  solution file (no re-solve, no re-certification: the quickest way to look
+  at a file).
+
+All of them are read through :func:`forcechain.io.solution_arrays`.
 
 Lengths are in the units of the lattice spacing ``a`` of the sample (the
 plots are drawn in data coordinates, so ``a`` is the distance between two
@@ -23,13 +26,12 @@ No Python loop runs over discs or contacts: discs are one
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..mechanics import DIRECTIONS, SQRT3
+from ..mechanics import DIRECTIONS
 
 #: ``gid`` of the artists drawn here, so that tests and users can find them in ``ax.collections``.
 GID_DISCS = "forcechain-discs"
@@ -46,51 +48,10 @@ NETWORK_MAX_WIDTH = 0.35
 
 # --------------------------------------------------------------------------- plain-data view
 
-@dataclass(frozen=True)
-class _View:
-    """What the plots need, taken from a Sample, a Solution or a read_h5 dict."""
-
-    x: np.ndarray                 # (n, 2) centres
-    delta: np.ndarray             # (n,)
-    spacing: float
-    alpha: float | None
-    kind: str
-    box: np.ndarray | None        # (2,) periodic cell lengths or None
-    ci: np.ndarray | None = None  # (N,) contact pairs
-    cj: np.ndarray | None = None
-    cdir: np.ndarray | None = None
-    force: np.ndarray | None = None
-    active: np.ndarray | None = None
-    stress: np.ndarray | None = None
-
-
-def _view(obj) -> _View:
-    from ..lattice import Sample
-    from ..solution import Solution
-
-    if isinstance(obj, Sample):
-        return _View(obj.x, obj.delta, obj.spacing, obj.alpha, obj.kind, obj.box)
-    if isinstance(obj, Solution):
-        p, s = obj.problem, obj.problem.sample
-        return _View(s.x, s.delta, s.spacing, s.alpha, s.kind, s.box, p.contact_i, p.contact_j,
-                     p.contact_dir, obj.force, obj.active, p.stress)
-    if isinstance(obj, dict) and "discs" in obj and "attrs" in obj:
-        d, a = obj["discs"], obj["attrs"]
-        spacing = float(a.get("spacing", 1.0))
-        kind = str(a.get("sample_kind", ""))
-        alpha = float(a.get("alpha", np.nan))
-        box = None
-        if kind == "periodic":
-            nx, ny = (int(v) for v in np.atleast_1d(a["dims"]))
-            box = np.array([nx, ny * SQRT3 / 2]) * spacing
-        c = obj.get("contacts", {})
-        return _View(np.column_stack([d["x"], d["y"]]), np.asarray(d["delta"]), spacing,
-                     None if np.isnan(alpha) else alpha, kind, box,
-                     c.get("i"), c.get("j"), c.get("direction"), c.get("force"),
-                     None if c.get("active") is None else np.asarray(c["active"], dtype=bool),
-                     None if "stress" not in a else np.asarray(a["stress"], dtype=np.float64))
-    raise InputError(f"cannot plot an object of type {type(obj).__name__}: give a Sample, a Solution "
-                     "or the dict of forcechain.io.read_h5")
+def _view(obj):
+    """The :class:`~forcechain.io.SolutionArrays` of a Sample, a Solution, a read_h5 dict or a file path."""
+    from ..io import solution_arrays
+    return solution_arrays(obj, action="plot")
 
 
 def _new_axes(ax):
@@ -100,7 +61,7 @@ def _new_axes(ax):
     return plt.subplots()[1]
 
 
-def _frame(ax, v: _View, frame: bool, pad: float):
+def _frame(ax, v, frame: bool, pad: float):
     """Equal aspect and limits around the sample (the cell for periodic samples)."""
     a = v.spacing
     if v.box is not None:  # the cell, centred on the disc centres
@@ -190,13 +151,13 @@ def network_segments(solution, periodic_wrap="skip", active_only=True):
     if periodic_wrap not in PERIODIC_WRAP_MODES:
         raise InputError(f"periodic_wrap = {periodic_wrap!r} is unknown: use 'skip' or 'split'")
     idx = np.nonzero(v.active)[0] if active_only else np.arange(v.force.shape[0])
-    xi, xj = v.x[v.ci[idx]], v.x[v.cj[idx]]
+    xi, xj = v.x[v.i[idx]], v.x[v.j[idx]]
     wrap = np.hypot(*(xj - xi).T) > 1.5 * v.spacing
     plain = idx[~wrap]
     seg = np.stack([xi[~wrap], xj[~wrap]], axis=1)
     if periodic_wrap == "split" and wrap.any():
         w = idx[wrap]
-        half = 0.5 * v.spacing * DIRECTIONS[np.asarray(v.cdir[w], dtype=np.int64) - 1]
+        half = 0.5 * v.spacing * DIRECTIONS[np.asarray(v.direction[w], dtype=np.int64) - 1]
         a, b = xi[wrap], xj[wrap]
         seg = np.concatenate([seg, np.stack([a, a + half], axis=1), np.stack([b - half, b], axis=1)])
         plain = np.concatenate([plain, w, w])

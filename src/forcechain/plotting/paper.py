@@ -110,7 +110,6 @@ def fig3(res, scale):
 
 def fig4(res, scale):
     """Force networks for the seven loads (one sample each, the smallest biaxial cell)."""
-    from ..io import read_h5
     from .core import plot_force_network
     plt = _plt()
     bi = res["data"]["biaxial_samples"]
@@ -121,7 +120,7 @@ def fig4(res, scale):
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.3 * rows))
     axes = np.atleast_1d(axes).ravel()
     for ax, (_, row) in zip(axes, sel.iterrows()):
-        plot_force_network(read_h5(row["path"]), ax=ax)
+        plot_force_network(row["path"], ax=ax)
         ax.set_title(f"r = σ11/σ22 = {row['r']:.3g}", fontsize=9)
     for ax in axes[n:]:
         ax.set_axis_off()
