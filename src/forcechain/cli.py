@@ -122,8 +122,16 @@ def cmd_campaign_status(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce_cli
-    return reproduce_cli(args)
+    """Run ``forcechain reproduce``, then print the paper's numbers beside ours and where the report is."""
+    from pathlib import Path
+
+    from .reproduce import headline_lines, reproduce
+    summary = reproduce(scale=args.scale, out=args.out, workers=args.workers, scheduler=args.scheduler,
+                        progress=args.progress)
+    for line in headline_lines(summary):
+        print(line)
+    print(f"report: {Path(args.out) / 'report.html'}")
+    return 0
 
 
 def cmd_export(args) -> int:

@@ -115,12 +115,14 @@ BIAXIAL_LARGEST_N = 12600
 BIAXIAL_SAMPLES = 4
 #: Fig. 7's load: r = 1/2, where F3 = F2, p3 = p2 and F1 = F2/4 (section 7).
 FIG7_RATIO = 0.5
+FIG1_CLAIM = "a hexagonal sample; intergranular gaps are widened on the figure"
+FIG4_CLAIM = ("the anisotropy of the force chains reflects that of the load: as r grows, the contribution of the set "
+              "C1 to the transmission of stress increases from negligible to dominant")
 FIG7_CLAIM = ("the anisotropy influence on the force distribution decreases with the force intensity: "
               "p1(f) ≪ p2(f) at large f, p1(f) ≃ p2(f) for small f")
 FIG5_CLAIM = ("the strains of the seven loads lie on a smooth curve φ(ε11, ε22) = 0, the envelope of the lines "
               "orthogonal to each load, with asymptotes ε11 = α/2 (r → ∞) and ε22 = 2α/3 − ε11/3 (r → 1/3)")
-FIG6_CLAIM = ("as r grows, the contribution of the contacts of direction 1 to the transmission of stress increases "
-              "from negligible to dominant")
+FIG6_CLAIM = "proportion of contacts in direction 1 and in directions 2 and 3 that are active, versus 1/r"
 
 #: Every published value with an error or an order of magnitude, by name.
 VALUES = {p.name: p for p in (ACTIVE_FRACTION, LAMBDA_OVER_ALPHA, K_PACKING, RVE_LENGTH,
@@ -136,5 +138,5 @@ def paper_tail(f):
 __all__ = ["Published", "ACTIVE_FRACTION", "LAMBDA_OVER_ALPHA", "K_PACKING", "RVE_LENGTH", "FIG2_LARGEST_P",
            "FIG2_SAMPLES", "TAIL_FMIN", "TAIL_AMPLITUDE", "TAIL_EXPONENT", "TAIL_RATE", "P_F0_CLAIM",
            "BIAXIAL_RATIOS", "SUSTAINABLE_RATIO_MIN", "ASYMPTOTE_EPS11_OVER_ALPHA", "ASYMPTOTE_EPS22_INTERCEPT",
-           "ASYMPTOTE_EPS22_SLOPE", "BIAXIAL_LARGEST_N", "BIAXIAL_SAMPLES", "FIG7_RATIO", "FIG7_CLAIM",
+           "ASYMPTOTE_EPS22_SLOPE", "BIAXIAL_LARGEST_N", "BIAXIAL_SAMPLES", "FIG7_RATIO", "FIG1_CLAIM", "FIG4_CLAIM", "FIG7_CLAIM",
            "FIG5_CLAIM", "FIG6_CLAIM", "VALUES", "paper_tail"]

@@ -1,11 +1,21 @@
-"""The paper's composite figures 1–7 (and two supplementary ones) from :func:`forcechain.reproduce.analyse`.
+"""The paper's composite figures 1–7 (and two supplementary ones) from the typed results of ``reproduce``.
 
-Each ``figN(res, ...)`` takes the results dict of the analysis and returns a
-matplotlib Figure; :func:`write_all` saves them as ``OUT/fig1.png`` …
-``fig7.png``, ``figS1.png`` (the three RVE procedures) and ``figS2.png``
-(λ/α against 1/p). The building blocks are those of
-:mod:`forcechain.plotting.core`; matplotlib is imported when a function runs
-(Agg backend), never by the package.
+Each ``figN`` takes the result it draws — the frozen types of
+:mod:`forcechain.reproduce.results`, read by attribute (this module imports
+nothing from :mod:`forcechain.reproduce`, so any object with the same
+attributes will do) — and returns a matplotlib Figure:
+
+* :func:`fig1` (a Scale: ``fig1_p``, ``alpha``, ``seed``), :func:`fig2`
+  (``ActiveFraction``), :func:`figS2` (``IsotropicStrain``), :func:`fig3`
+  (``ForceDistribution`` and ``Tail``), :func:`fig4` (``Biaxial`` and the cell
+  side), :func:`fig5` and :func:`fig6` (``Biaxial``), :func:`fig7`
+  (``DirectionalForces``), :func:`figS1` (``StressCorrelation``,
+  ``DisturbanceAttenuation`` or None, ``WallDepth``).
+
+:func:`write_all` draws them from one ``Results`` and saves ``OUT/fig1.png`` …
+``fig7.png``, ``figS1.png`` (the three RVE procedures) and ``figS2.png`` (λ/α
+against 1/p). The building blocks are those of :mod:`forcechain.plotting.core`;
+matplotlib is imported when a function runs (Agg backend), never by the package.
 """
 from __future__ import annotations
 
@@ -28,8 +38,8 @@ def _plt():
     return plt
 
 
-def fig1(res, scale):
-    """A hexagonal sample with its gaps widened (plot_sample)."""
+def fig1(scale):
+    """A hexagonal sample with its gaps widened (plot_sample); ``scale``: ``fig1_p``, ``alpha``, ``seed``."""
     from ..lattice import hexagon
     from .core import plot_sample
     plt = _plt()
@@ -61,59 +71,62 @@ def _finite_size_panel(ax, fsr, ylabel, paper=None):
     ax.legend(fontsize=7)
 
 
-def fig2(res, scale):
-    """N*/N against 1/p for the three BCs, error bars one sample-to-sample std, fits and limit."""
+def fig2(active_fraction):
+    """N*/N against 1/p for the three BCs, error bars one sample-to-sample std, fits and limit (an ActiveFraction)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    _finite_size_panel(ax, res["data"]["active_fraction"], "N*/N", published.ACTIVE_FRACTION.pair)
+    _finite_size_panel(ax, active_fraction.limits, "N*/N", published.ACTIVE_FRACTION.pair)
     ax.set_title("fig. 2 — proportion of active contacts (error bars: 1 sample-to-sample std)", fontsize=9)
     return fig
 
 
-def figS2(res, scale):
-    """λ/α against 1/p (same procedure as fig. 2)."""
+def figS2(isotropic_strain):
+    """λ/α against 1/p (same procedure as fig. 2; an IsotropicStrain)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    _finite_size_panel(ax, res["data"]["lambda"], "λ/α = (ε11 + ε22)/2α", published.LAMBDA_OVER_ALPHA.pair)
+    _finite_size_panel(ax, isotropic_strain.limits, "λ/α = (ε11 + ε22)/2α", published.LAMBDA_OVER_ALPHA.pair)
     ax.set_title("isotropic strain λ/α against 1/p", fontsize=9)
     return fig
 
 
-def fig3(res, scale):
-    """log10 p(f) in units of aP (boundary layer discarded), per BC, with the paper's and our tail fits."""
+def fig3(forces, tail):
+    """log10 p(f) in units of aP (boundary layer discarded), per BC, with the paper's and our tail fits.
+
+    ``forces``: a ForceDistribution (``by_bc``, ``all``, ``pooled_bcs``, ``boundary_layer``); ``tail``: a Tail
+    (its ``fit``, or None).
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    pdf = res["data"]["pdf"]
-    for bc, d in pdf["by_bc"].items():
+    for bc, d in forces.by_bc.items():
         st = BC_STYLE.get(bc, {})
         ax.errorbar(d.centers[d.counts > 0], d.log10[d.counts > 0], yerr=d.log10_err[d.counts > 0], fmt=st.get("marker", "o"),
                     mfc=st.get("mfc"), color=BC_COLOR.get(bc), ms=3.5, capsize=0, lw=0.6,
                     label=f"{st.get('label', bc)} ({int(d.counts.sum())} forces)")
-    ff = np.linspace(2.0, pdf["all"].edges[-1], 300)
+    ff = np.linspace(published.TAIL_FMIN, forces.all.edges[-1], 300)
     ax.plot(ff, np.log10(published.paper_tail(ff)), ":", color="k", lw=1.5, label=f"paper (f ≥ {published.TAIL_FMIN:g}): "
             f"{published.TAIL_AMPLITUDE.value:g} f^{published.TAIL_EXPONENT.value:g} exp(−{published.TAIL_RATE.value:g} f)")
-    tail = res["data"].get("tail")
-    if tail is not None:
-        fz = ff[ff >= tail.fmin]
-        band = tail.log10_err_at(fz)
-        y = np.log10(tail(fz))
+    fit = tail.fit
+    if fit is not None:
+        fz = ff[ff >= fit.fmin]
+        band = fit.log10_err_at(fz)
+        y = np.log10(fit(fz))
         ax.plot(fz, y, "-", color="C1", lw=1.2,
-                label=f"ours (f ≥ 2, {'+'.join(pdf.get('pooled_bcs', []))}): "
-                      f"{tail.amplitude:.2f} f^{tail.exponent:.2f} exp(−{tail.rate:.2f} f)")
+                label=f"ours (f ≥ {fit.fmin:g}, {'+'.join(forces.pooled_bcs)}): "
+                      f"{fit.amplitude:.2f} f^{fit.exponent:.2f} exp(−{fit.rate:.2f} f)")
         ax.fill_between(fz, y - band, y + band, color="C1", alpha=0.3)
     ax.set_xlabel("f / aP")
     ax.set_ylabel("log10 p(f)")
-    ax.set_title(f"fig. 3 — p(f) of active contacts, layer of {scale.boundary_layer:g}a at the boundary discarded", fontsize=9)
+    ax.set_title(f"fig. 3 — p(f) of active contacts, layer of {forces.boundary_layer:g}a at the boundary discarded", fontsize=9)
     ax.legend(fontsize=7)
     return fig
 
 
-def fig4(res, scale):
-    """Force networks for the seven loads (one sample each, the smallest biaxial cell)."""
+def fig4(biaxial, nx: int):
+    """Force networks for the seven loads (one sample each, the biaxial cells of side ``nx``; a Biaxial's ``samples``)."""
     from .core import plot_force_network
     plt = _plt()
-    bi = res["data"]["biaxial_samples"]
-    sel = bi[(bi["size"] == scale.fig4_nx) & (bi["sample"] == bi["sample"].min())].sort_values("r")
+    bi = biaxial.samples
+    sel = bi[(bi["size"] == nx) & (bi["sample"] == bi["sample"].min())].sort_values("r")
     n = len(sel)
     cols = 4
     rows = int(np.ceil(n / cols))
@@ -129,11 +142,11 @@ def fig4(res, scale):
     return fig
 
 
-def fig5(res, scale):
-    """Strains (ε11, ε22)/α per load with L → ∞ error bars, tangents, envelope and asymptotes."""
+def fig5(biaxial):
+    """Strains (ε11, ε22)/α per load with L → ∞ error bars, tangents, envelope and asymptotes (a Biaxial)."""
     from ..analysis.biaxial import tangent_segment
     plt = _plt()
-    t = res["data"]["biaxial"]
+    t = biaxial.table
     fig, ax = plt.subplots(figsize=(9, 5))
     fig.subplots_adjust(right=0.6)
     e11, e22 = t["e11a"].to_numpy(), t["e22a"].to_numpy()
@@ -141,11 +154,11 @@ def fig5(res, scale):
     for _, row in t.iterrows():
         seg = tangent_segment(row["s11"], row["s22"], row["e11a"], row["e22a"], 0.25 * span)
         ax.plot(seg[:, 0], seg[:, 1], "-", color="0.6", lw=0.8)
-    env = res["data"]["envelope"]
+    env = biaxial.envelope
     ax.plot(env[0], env[1], "-", color="C0", lw=1.2,
             label="envelope φ = 0 (spline of the support function)\nthrough r = "
-                  + ", ".join(f"{r:.3g}" for r in res["data"].get("envelope_loads", [])))
-    tp = res["data"]["tangent_polygon"]
+                  + ", ".join(f"{r:.3g}" for r in biaxial.envelope_loads))
+    tp = biaxial.tangent_polygon
     ax.plot(tp[0], tp[1], "--", color="C0", lw=0.6, label="tangent polygon")
     capped = ((t["row_capped1"] >= 0.5) | (t["row_capped23"] >= 0.5)).to_numpy() if "row_capped1" in t else np.zeros(len(t), bool)
     ax.errorbar(e11[~capped], e22[~capped], xerr=t["e11a_err"][~capped], yerr=t["e22a_err"][~capped], fmt="o", color="k",
@@ -155,15 +168,16 @@ def fig5(res, scale):
                     color="k", ms=5, capsize=2, label="periodic, λ on the weakest-row cap (artefact)")
     for _, row in t.iterrows():
         ax.annotate(f"{row['r']:.3g}", (row["e11a"], row["e22a"]), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    tp_ = res["data"].get("biaxial_pressure")
+    tp_ = biaxial.pressure
     if tp_ is not None and len(tp_):
         ax.errorbar(tp_["e11a"], tp_["e22a"], xerr=tp_["e11a_err"], yerr=tp_["e22a_err"], fmt="s", mfc="none", color="C3",
                     ms=4, capsize=2, label="square blocks, pressure BC (L → ∞)")
     allx = np.concatenate([e11] + ([tp_["e11a"].to_numpy()] if tp_ is not None and len(tp_) else []))
     lo = max(min(allx.min(), 0.0) - 0.05, -2.5)
     x = np.linspace(lo, 0.55, 50)
-    ax.axvline(0.5, color="k", lw=2.5, label="ε11 = α/2")
-    ax.plot(x, 2 / 3 - x / 3, "k-", lw=2.5, alpha=0.5, label="ε22 = 2α/3 − ε11/3")
+    ax.axvline(published.ASYMPTOTE_EPS11_OVER_ALPHA, color="k", lw=2.5, label="ε11 = α/2")
+    ax.plot(x, published.ASYMPTOTE_EPS22_INTERCEPT + published.ASYMPTOTE_EPS22_SLOPE * x, "k-", lw=2.5, alpha=0.5,
+            label="ε22 = 2α/3 − ε11/3")
     ax.set_xlim(lo, 0.56)
     ally = np.concatenate([e22] + ([tp_["e22a"].to_numpy()] if tp_ is not None and len(tp_) else []))
     ax.set_ylim(min(ally.min(), 0.0) - 0.05, min(max(0.72, ally.max() + 0.05), 2.0))
@@ -174,10 +188,10 @@ def fig5(res, scale):
     return fig
 
 
-def fig6(res, scale):
-    """Active fraction per direction against 1/r (L → ∞)."""
+def fig6(biaxial):
+    """Active fraction per direction against 1/r (L → ∞; a Biaxial's table)."""
     plt = _plt()
-    t = res["data"]["biaxial"]
+    t = biaxial.table
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     x = 1.0 / t["r"].to_numpy()
     ax.errorbar(x, t["af1"], yerr=t["af1_err"], fmt="x", color="k", ms=6, capsize=2, ls=":", label="direction 1")
@@ -190,99 +204,117 @@ def fig6(res, scale):
     return fig
 
 
-def fig7(res, scale):
-    """log10 p1(f), p2(f) at r = 1/2, unit a(σ11+σ22)/2: densities of the active forces of each direction."""
+def fig7(directional):
+    """log10 p1(f), p2(f) at r = 1/2, unit a(σ11+σ22)/2: densities of the active forces of each direction
+    (a DirectionalForces)."""
     plt = _plt()
-    d = res["data"]["fig7"]
+    d = directional
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
-    for key, fmt, lab in (("p1", "x", "p1 (direction 1)"), ("p2", "s", "p2 (directions 2, 3)")):
-        p = d[key]
+    for p, fmt, lab in ((d.p1, "x", "p1 (direction 1)"), (d.p2, "s", "p2 (directions 2, 3)")):
         ok = p.counts > 0
         ax.errorbar(p.centers[ok], p.log10[ok], yerr=p.log10_err[ok], fmt=fmt, mfc="none", color="k", ms=4, lw=0.6,
                     label=lab)
     ax.set_xlabel("f / [a(σ11 + σ22)/2]")
     ax.set_ylabel("log10 p_k(f)")
-    ax.set_title(f"fig. 7 — r = 1/2, active forces of each direction ({d.get('cell', '')}, {d.get('n_samples', '')} samples)",
-                 fontsize=9)
+    ax.set_title(f"fig. 7 — r = 1/2, active forces of each direction ({d.cell}, {d.n_samples} samples)", fontsize=9)
     ax.legend(fontsize=8)
     return fig
 
 
-def figS1(res, scale):
-    """The three RVE procedures: C(r), |Δf| profile, wall profiles, with their fits."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    c = res["data"]["correlation"]
-    ax = axes[0]
-    w, v = c["window_sides"], c["window_var"]
-    rel = np.sqrt(v) / c["P"]
-    err = None if c["window_sem"] is None else 0.5 * c["window_sem"] / np.sqrt(v) / c["P"]
+def _window_panel(ax, c):
+    """(a): the window-mean pressure fluctuation and the force correlation along lines (a StressCorrelation)."""
+    w, v = c.window_sides, c.window_var
+    rel = np.sqrt(v) / c.P
+    err = None if c.window_sem is None else 0.5 * c.window_sem / np.sqrt(v) / c.P
     ax.errorbar(w, rel, yerr=err, fmt="o", ms=3, color="k", label="std of window-mean pressure / P")
-    if c["window_length"] is not None:
+    if c.window_length is not None:
         ww = np.linspace(w.min(), w.max(), 100)
-        ax.plot(ww, 0.1 * c["window_length"] / ww, "C1-", label=f"∝ 1/w; 10 % at w = {c['window_length']:.1f} a")
+        ax.plot(ww, 0.1 * c.window_length / ww, "C1-", label=f"∝ 1/w; 10 % at w = {c.window_length:.1f} a")
     ax.axhline(0.1, color="0.6", ls=":")
-    cf = c["chain_fit"]
-    ok = np.isfinite(c["chain_C"])
-    ax.plot(c["chain_s"][ok], c["chain_C"][ok], "s", ms=3, mfc="none", color="C0", label="force correlation along lines C(s)")
+    cf = c.chain_fit
+    ok = np.isfinite(c.chain_C)
+    ax.plot(c.chain_s[ok], c.chain_C[ok], "s", ms=3, mfc="none", color="C0", label="force correlation along lines C(s)")
     if cf is not None:
-        ss = np.linspace(1, c["chain_s"][ok].max(), 100)
+        ss = np.linspace(1, c.chain_s[ok].max(), 100)
         ax.plot(ss, cf(ss), "C0-", lw=0.8, label=f"e^(−s/ξ), ξ = {cf.length:.2f} ± {cf.length_err:.2f} a")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("window side w / a   (or separation s / a)")
-    ax.set_title(f"(a) stress homogeneity (local-pressure integral length {c['integral_length']:.2f} a)", fontsize=9)
+    ax.set_title(f"(a) stress homogeneity (local-pressure integral length {c.integral_length:.2f} a)", fontsize=9)
     ax.legend(fontsize=7)
-    ax = axes[1]
-    dist = res["data"].get("disturbance")
-    if dist:
-        p = dist["profile"]
+
+
+def _disturbance_panel(ax, dist):
+    """(b): mean |Δf| and the contacts switched around a disturbed disc (a DisturbanceAttenuation or None)."""
+    if dist is not None:
+        p = dist.profile
         ok = p.valid(1) & (p.mean > 0)
         ax.errorbar(p.r[ok], p.mean[ok], yerr=p.sem[ok], fmt="o", ms=3, color="k", label="mean |Δf| / aP")
-        ch = dist["changed"]
+        ch = dist.changed
         okc = ch.count > 0
         ax.plot(ch.r[okc], ch.mean[okc], "s", ms=3, mfc="none", color="C0", label="fraction of contacts switched")
-        if dist["fit"] is not None:
+        if dist.fit is not None:
             rr = np.linspace(1.0, p.r[ok].max(), 100)
-            ax.plot(rr, dist["fit"](rr), "C1-", label=f"c + A e^(−r/l), l = {dist['fit'].length:.2f} ± {dist['fit'].length_err:.2f}, "
-                                                  f"c = {dist['fit'].offset:.3f}")
+            ax.plot(rr, dist.fit(rr), "C1-", label=f"c + A e^(−r/l), l = {dist.fit.length:.2f} ± {dist.fit.length_err:.2f}, "
+                                                 f"c = {dist.fit.offset:.3f}")
         ax.set_yscale("log")
         ax.legend(fontsize=7)
     ax.set_xlabel("distance to the disturbed disc / a")
     ax.set_title("(b) attenuation of a one-disc disturbance", fontsize=9)
-    ax = axes[2]
-    for bc, w in res["data"]["wall"].items():
-        if not isinstance(w, dict):
-            continue
-        p = w["active"]
+
+
+def _wall_panel(ax, wall):
+    """(c): N*/N against the distance from the boundary per BC, with its fit (a WallDepth)."""
+    for bc, w in wall.profiles.items():
+        p = w.active
         ok = p.count > 0
         st = BC_STYLE.get(bc, {})
         ax.errorbar(p.r[ok], p.mean[ok], yerr=np.nan_to_num(p.sem[ok]), fmt=st.get("marker", "o"), mfc=st.get("mfc"),
-                    ms=3.5, color=BC_COLOR.get(bc), label=f"{bc}, p = {w['p']}")
-        if w["fit_active"] is not None:
+                    ms=3.5, color=BC_COLOR.get(bc), label=f"{bc}, p = {w.p}")
+        if w.fit_active is not None:
             dd = np.linspace(0, p.r[ok].max(), 200)
-            ax.plot(dd, w["fit_active"](dd), "-", color=BC_COLOR.get(bc), lw=0.8,
-                    label=f"l = {w['fit_active'].length:.2f} ± {w['fit_active'].length_err:.2f}, y∞ = {w['fit_active'].offset:.3f}")
-    ax.axhline(published.ACTIVE_FRACTION.value, color="0.6", ls=":", label=f"{published.ACTIVE_FRACTION.value:g} (paper bulk)")
+            ax.plot(dd, w.fit_active(dd), "-", color=BC_COLOR.get(bc), lw=0.8,
+                    label=f"l = {w.fit_active.length:.2f} ± {w.fit_active.length_err:.2f}, y∞ = {w.fit_active.offset:.3f}")
+    ax.axhline(published.ACTIVE_FRACTION.value, color="0.6", ls=":",
+               label=f"{published.ACTIVE_FRACTION.value:g} (paper bulk)")
     ax.set_xlabel("distance of the contact from the boundary / a")
     ax.set_ylabel("N*/N")
     ax.set_title("(c) depth of the wall effect", fontsize=9)
     ax.legend(fontsize=7)
+
+
+def figS1(stress_correlation, disturbance, wall_depth):
+    """The three RVE procedures: window fluctuation and C(s), the |Δf| profile, the wall profiles, with their fits."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    _window_panel(axes[0], stress_correlation)
+    _disturbance_panel(axes[1], disturbance)
+    _wall_panel(axes[2], wall_depth)
     fig.tight_layout()
     return fig
 
 
-FIGURES = {"fig1": fig1, "fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "fig6": fig6, "fig7": fig7,
-           "figS1": figS1, "figS2": figS2}
+#: name → the figure drawn from one Results (``res``).
+FIGURES = {
+    "fig1": lambda res: fig1(res.scale),
+    "fig2": lambda res: fig2(res.active_fraction),
+    "fig3": lambda res: fig3(res.forces, res.tail),
+    "fig4": lambda res: fig4(res.biaxial, res.scale.fig4_nx),
+    "fig5": lambda res: fig5(res.biaxial),
+    "fig6": lambda res: fig6(res.biaxial),
+    "fig7": lambda res: fig7(res.fig7),
+    "figS1": lambda res: figS1(res.stress_correlation, res.disturbance, res.wall_depth),
+    "figS2": lambda res: figS2(res.isotropic_strain),
+}
 
 
-def write_all(res, out, *, scale, dpi: int = 110) -> dict:
-    """Draw and save every figure as ``OUT/<name>.png``; returns name → Path."""
+def write_all(res, out, *, dpi: int = 110) -> dict:
+    """Draw every figure of a ``Results`` and save it as ``OUT/<name>.png``; returns name → Path."""
     plt = _plt()
     out = Path(out)
     paths = {}
-    for name, func in FIGURES.items():
-        fig = func(res, scale)
+    for name, draw in FIGURES.items():
+        fig = draw(res)
         p = out / f"{name}.png"
         fig.savefig(p, dpi=dpi)
         plt.close(fig)
