@@ -81,7 +81,7 @@ def test_quick_numbers_obey_exact_identities(quick):
     """Checks that hold whatever the sample size (they can fail if the pipeline is wrong)."""
     out, _ = quick
     Q = json.loads((out / "summary.json").read_text(encoding="utf-8"))["quantities"]
-    # λ ≤ α/2 in every periodic cell (THEORY.md §5), so every λ/α limit is below 1/2
+    # λ ≤ α/2 in every periodic cell (docs/theory.md, "Identities that hold sample by sample"), so every λ/α limit is below 1/2
     assert Q["lambda_over_alpha_limit_periodic"]["ours"] < 0.5
     # the strains lie inside both asymptotes: ε11 ≤ α/2, ε22 ≤ 2α/3 − ε11/3
     assert Q["biaxial_asymptote_margin_eps11"]["ours"] >= -1e-9

@@ -11,7 +11,8 @@ spacing ``a``, as in the solution). Point data:
 * ``delta`` — δ_i;
 * ``displacement`` — 3 components ``(u_x, u_y, 0)`` (length). Under the
   ASD displacements scale with α; only the parts the theory makes unique are
-  meaningful (rattlers and chain discs slide freely, THEORY.md §2);
+  meaningful (rattlers and chain discs slide freely: docs/theory.md,
+  "Equilibrium as a pair of dual linear programs");
 * ``stress`` — 9 components (a 3×3 tensor, row major, zz = 0): the
   Love–Weber disc stress of :func:`forcechain.analysis.rve.disc_stress`,
   ``σ_i = (1/V_i) Σ_{l∋i} f_l (a/2) n_l⊗n_l`` with

@@ -146,14 +146,15 @@ def wrapping_line_bounds(n_discs: int, bond_i, bond_j, bond_dir, h0, spacing: fl
     """Upper bounds on λ1, λ2, λ3 set by the closed lattice lines of a periodic cell.
 
     In a periodic cell the bonds of one direction k form closed lines (cycles
-    of the map i → j along n_k, found by :func:`forcechain.lines.bond_lines`). Around a closed line the fluctuations cancel,
-    so ``Σ_line δu_l = (line length) · a λ_k`` and ``h ≥ 0`` gives
+    of the map i → j along n_k, found by :func:`forcechain.lines.bond_lines`).
+    Around a closed line the fluctuations cancel, so
+    ``Σ_line δu_l = (line length) · a λ_k`` and ``h ≥ 0`` gives
     ``λ_k ≤ mean over the line of h0_l / a`` for every line: the weakest
     line caps λ_k. When a load drives λ_k onto this cap, that straight line is
     closed from end to end and the strain is set by one row of the sample, not
-    by the bulk (THEORY.md §6): a finite-size artefact of periodic cells (and of
-    rigid walls, by the same argument) that fades only like the fluctuation of a
-    line mean, ~α/√L.
+    by the bulk (docs/theory.md, "Pitfalls"): a finite-size artefact of periodic
+    cells (and of rigid walls, by the same argument) that fades only like the
+    fluctuation of a line mean, ~α/√L.
 
     Returns (3,) the caps (min over lines of the mean gap per a), NaN for a
     direction whose bonds do not form closed lines (a sample with a boundary).

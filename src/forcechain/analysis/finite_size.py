@@ -161,7 +161,7 @@ def finite_size_limits(df: pd.DataFrame, quantity: str, *, size: str = "size", b
         unknown BCs get "linear").
     min_size : BC → smallest size used in the extrapolation (all sizes stay in
         the table), e.g. to drop periodic cells below the wrapping-line regime
-        of THEORY.md §6. If no size reaches it, the largest size alone is used.
+        of docs/theory.md, "Pitfalls". If no size reaches it, the largest size alone is used.
 
     Returns
     -------

@@ -2,7 +2,8 @@
 
 Under σ = P·1 the strain is ε ≈ λ·1; per sample we take
 ``λ = (ε11 + ε22)/2`` (half the trace, the conjugate of P in the work
-``A P (ε11 + ε22)``), so ``λ/α`` is exactly α-independent (THEORY.md §1).
+``A P (ε11 + ε22)``), so ``λ/α`` is exactly α-independent (docs/theory.md,
+"Geometry and disorder").
 
 Packing fraction, derived for a periodic cell (no boundary ambiguity)
 -------------------------------------------------------------------
