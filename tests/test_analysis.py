@@ -417,3 +417,93 @@ def test_density_distance_tells_same_from_different_densities():
     assert fo.density_distance(a, c)[0] > 10
     with pytest.raises(InputError, match="share their bins"):
         fo.density_distance(a, fo.force_density(np.ones(10), bins=5, range=(0, 8)))
+
+
+# --------------------------------------------------------------------------- reproduce's analyses, on hand-made frames
+
+def _iso_frame():
+    """Walls on N*/N = 0.393 − 1/p, pressure on 0.393 + 2/p (p = 10, 20, 40), periodic 0.393 at one size; each
+    size two samples at ±0.01 (sem 0.01)."""
+    import pandas as pd
+    rows = []
+    for bc, slope in (("walls", -1.0), ("pressure", 2.0)):
+        for p in (10, 20, 40):
+            rows += [{"bc": bc, "size": float(p), "active_fraction": 0.393 + slope / p + s} for s in (-0.01, 0.01)]
+    rows += [{"bc": "periodic", "size": 40.0, "active_fraction": v} for v in (0.383, 0.403)]
+    return pd.DataFrame(rows)
+
+
+def test_active_fraction_limits_by_hand():
+    from forcechain.reproduce.isotropic import active_fraction_limits
+    af = active_fraction_limits(_iso_frame(), p_min=0.0)
+    lim = af.limits.limits
+    # exact lines: intercept 0.393, error σ·√(inv(AᵀA))₀₀ = 0.01·√1.5 for x = 1/10, 1/20, 1/40 and equal weights
+    for bc, slope in (("walls", -1.0), ("pressure", 2.0)):
+        assert lim[bc].method == "linear"
+        assert lim[bc].value == pytest.approx(0.393, abs=1e-12)
+        assert lim[bc].slope == pytest.approx(slope, abs=1e-9)
+        assert lim[bc].err == pytest.approx(0.01 * np.sqrt(1.5), rel=1e-9)
+    assert lim["periodic"].method == "plateau" and lim["periodic"].err == pytest.approx(0.01)
+    c = af.limits.combined
+    assert c.value == pytest.approx(0.393, abs=1e-12)
+    assert c.err == pytest.approx(1 / np.sqrt(2 / 1.5e-4 + 1 / 1e-4), rel=1e-9)
+    assert af.quadratic == {}  # three sizes: no quadratic check
+    assert af.n_samples == 14 and af.n_by_bc == {"walls": 6, "pressure": 6, "periodic": 2}
+
+
+def test_active_fraction_limits_skip_small_periodic_cells():
+    from forcechain.reproduce.isotropic import active_fraction_limits
+    df = _iso_frame()
+    df.loc[len(df)] = {"bc": "periodic", "size": 20.0, "active_fraction": 0.5}
+    df.loc[len(df)] = {"bc": "periodic", "size": 20.0, "active_fraction": 0.52}
+    af = active_fraction_limits(df, p_min=30.0)
+    assert af.limits.limits["periodic"].value == pytest.approx(0.393)  # the 20-size cells are shown, not used
+    assert 20.0 in set(af.limits.table["size"])
+
+
+def test_directional_forces_ratios_by_hand():
+    from forcechain.reproduce.distribution import directional_forces
+    f = np.array([0.1, 0.2, 2.5, 0.3, 2.2, 2.4, 3.0, 0.0])
+    k = np.array([1, 1, 1, 2, 3, 2, 3, 1])
+    d = directional_forces([f], [k], [f > 0], [1.0])
+    assert d.n_contacts == (4, 4) and d.n_active == (3, 4)
+    small, large = d.p1.centers < 0.5, d.p1.centers > 2.0
+    assert d.ratio(small)[0] == pytest.approx((2 / 3) / (1 / 4))
+    assert d.ratio(large)[0] == pytest.approx((1 / 3) / (3 / 4))
+    assert d.ratio(small, per_contact=True)[0] == pytest.approx((2 / 4) / (1 / 4))
+    v, e = d.ratio(small)
+    assert e == pytest.approx(v * np.sqrt(1 / 2 + 1 / 1))
+
+
+def test_biaxial_strains_margins_by_hand():
+    import pandas as pd
+
+    from forcechain.reproduce.biaxial import biaxial_strains
+    r = np.array([0.5, 1.0, 2.0])
+    t = pd.DataFrame({"r": r, "s11": 2 * r / (1 + r), "s22": 2 / (1 + r), "e11a": [0.1, 0.3, 0.45],
+                      "e22a": [0.55, 0.35, 0.2], "e11a_err": 0.03, "e22a_err": 0.04,
+                      "row_capped1": [0.0, 0.0, 1.0], "row_capped23": 0.0})
+    b = biaxial_strains(None, t)
+    assert b.margin_eps11 == pytest.approx((0.05, 2.0))
+    assert b.margin_eps22[0] == pytest.approx(min(2 / 3 - 0.55 - 0.1 / 3, 2 / 3 - 0.35 - 0.1, 2 / 3 - 0.2 - 0.15))
+    assert b.margin_eps22[1] == 0.5
+    assert b.envelope_loads == (0.5, 1.0)  # r = 2 sits on the closed-row cap: left out of the envelope
+    assert b.r1_lambda_over_alpha == pytest.approx((0.325, 0.025))
+
+
+def test_force_distribution_cuts_the_boundary_layer_and_pools_agreeing_bcs():
+    from forcechain.reproduce.distribution import force_distribution
+    g = np.random.default_rng(0)
+    bulk = lambda n: g.exponential(1.0, n)  # noqa: E731
+    samples = {
+        "walls": [(np.concatenate([bulk(4000), np.full(500, 7.0)]), np.concatenate([np.full(4000, 6.0), np.full(500, 0.5)]))],
+        "pressure": [(g.uniform(0, 1, 4000), np.full(4000, 6.0))],
+        "periodic": [(bulk(4000), np.full(4000, np.inf)) for _ in range(2)],
+    }
+    d = force_distribution(samples, boundary_layer=2.0)
+    assert d.by_bc["walls"].norm == 4000  # the 500 forces within 2a of the wall are cut
+    assert d.by_bc["periodic"].norm == 8000
+    assert d.pooled_bcs == ("periodic", "walls")  # pressure's density is another one: left out of the tail fit
+    assert d.pooled_forces.size == 12000
+    w = {row.width: row for row in d.agreement["walls"]}
+    assert w[0.0].n_forces == 4500 and w[2.0].n_forces == 4000 and w[2.0].chi2_per_bin < w[0.0].chi2_per_bin

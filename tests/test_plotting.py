@@ -200,3 +200,133 @@ def test_importing_the_package_does_not_import_matplotlib():
     code = ("import sys, forcechain, forcechain.export, forcechain.cli, forcechain.plotting; "
             "sys.exit('matplotlib' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+# --------------------------------------------------------------------------- the paper's figures, from hand-made results
+
+def _finite_size(quantity, walls, pressure, periodic):
+    """A FiniteSizeResult of three BCs: per BC {size: [values of each sample]}."""
+    import pandas as pd
+
+    from forcechain.analysis.finite_size import finite_size_limits
+    rows = [{"bc": bc, "size": float(p), quantity: v} for bc, d in (("walls", walls), ("pressure", pressure),
+                                                                    ("periodic", periodic))
+            for p, vals in d.items() for v in vals]
+    return finite_size_limits(pd.DataFrame(rows), quantity)
+
+
+def _line(c0, c1, sizes=(10, 20, 40), spread=0.01):
+    return {p: [c0 + c1 / p - spread, c0 + c1 / p + spread] for p in sizes}
+
+
+def _biaxial_result(samples=None):
+    import pandas as pd
+
+    from forcechain.published import BIAXIAL_RATIOS
+    from forcechain.reproduce.biaxial import biaxial_strains
+    r = np.array(BIAXIAL_RATIOS)
+    e11 = 0.5 - 0.4 / (1 + r)           # a made-up convex curve inside both asymptotes
+    e22 = 0.66 - e11 / 3 - 0.2 * r / (1 + r)
+    t = pd.DataFrame({"r": r, "s11": 2 * r / (1 + r), "s22": 2 / (1 + r), "e11a": e11, "e22a": e22,
+                      "e11a_err": 0.01, "e22a_err": 0.01, "af1": 0.1 + 0.3 * r / (1 + r), "af1_err": 0.01,
+                      "af23": 0.4 - 0.1 * r / (1 + r), "af23_err": 0.01, "row_capped1": 0.0, "row_capped23": 0.0})
+    return biaxial_strains(samples, t, None)
+
+
+def _axes_with_data(fig):
+    axes = [ax for ax in fig.axes if ax.lines or ax.collections or ax.images]
+    assert axes, "the figure drew nothing"
+    return axes
+
+
+def test_fig1_draws_the_scale_hexagon():
+    from types import SimpleNamespace
+
+    from forcechain.plotting import paper
+    fig = paper.fig1(SimpleNamespace(fig1_p=4, alpha=0.01, seed=0))
+    (ax,) = _axes_with_data(fig)
+    assert len(_by_gid(ax, GID_DISCS).get_offsets()) == 3 * 4 * 3 + 1
+
+
+def test_fig2_and_figS2_draw_each_boundary_condition_and_the_limit():
+    from forcechain.plotting import paper
+    from forcechain.reproduce.results import ActiveFraction, IsotropicStrain
+    fs_ = _finite_size("active_fraction", _line(0.393, -1.0), _line(0.393, 2.0), {40.0: [0.383, 0.403]})
+    fig = paper.fig2(ActiveFraction(fs_))
+    (ax,) = _axes_with_data(fig)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any(t.startswith("rigid rough walls: 0.3930") for t in labels)
+    assert any(t.startswith("combined n → ∞: 0.3930") for t in labels) and any("paper 0.393" in t for t in labels)
+    fig = paper.figS2(IsotropicStrain(_finite_size("lam", _line(0.344, 0.1), _line(0.344, -0.1), {40.0: [0.34, 0.348]})))
+    assert "λ/α" in _axes_with_data(fig)[0].get_ylabel()
+
+
+def test_fig3_draws_every_boundary_condition_with_both_tails():
+    from forcechain.plotting import paper
+    from forcechain.reproduce.distribution import force_distribution, tail_fit
+    g = np.random.default_rng(3)
+    samples = {bc: [(g.gamma(2.5, 1 / 1.6, 6000), np.full(6000, np.inf if bc == "periodic" else 9.0))
+                    for _ in range(2)] for bc in ("walls", "pressure", "periodic")}
+    dist = force_distribution(samples, 2.0)
+    tail = tail_fit(dist)
+    assert tail.fit is not None and set(dist.pooled_bcs) == {"periodic", "walls", "pressure"}
+    (ax,) = _axes_with_data(paper.fig3(dist, tail))
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any(t.startswith("paper (f ≥ 2): 0.92 f^1.5") for t in labels)
+    assert any(t.startswith("ours (f ≥ 2, periodic+walls+pressure)") for t in labels)
+    assert sum("forces)" in t for t in labels) == 3
+
+
+def test_fig4_draws_one_network_per_load(persol, tmp_path):
+    import pandas as pd
+
+    from forcechain.plotting import paper
+    path = str(write_solution(persol, tmp_path / "p.h5"))
+    samples = pd.DataFrame({"r": [0.5, 1.0, 3.0], "size": 10.0, "sample": 0, "nx": 10, "ny": 10, "path": path})
+    fig = paper.fig4(_biaxial_result(samples), 10)
+    drawn = [ax for ax in fig.axes if any(c.get_gid() == GID_NETWORK for c in ax.collections)]
+    assert len(drawn) == 3 and drawn[0].get_title() == "r = σ11/σ22 = 0.5"
+
+
+def test_fig5_and_fig6_draw_the_seven_loads():
+    from forcechain.plotting import paper
+    b = _biaxial_result()
+    (ax,) = _axes_with_data(paper.fig5(b))
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "ε11 = α/2" in labels and "ε22 = 2α/3 − ε11/3" in labels
+    assert len([t for t in ax.texts]) == 7  # one label per load
+    (ax,) = _axes_with_data(paper.fig6(b))
+    np.testing.assert_allclose(np.sort(ax.containers[0].lines[0].get_xdata()), np.sort(1 / b.table["r"].to_numpy()))
+
+
+def test_fig7_draws_both_directions():
+    from forcechain.plotting import paper
+    from forcechain.reproduce.distribution import directional_forces
+    g = np.random.default_rng(1)
+    f = g.exponential(1.0, 3000)
+    k = g.integers(1, 4, 3000)
+    d = directional_forces([f], [k], [f > 0.05], [1.0], cell="10x12")
+    (ax,) = _axes_with_data(paper.fig7(d))
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["p1 (direction 1)", "p2 (directions 2, 3)"]
+    assert "10x12, 1 samples" in ax.get_title()
+
+
+def test_figS1_draws_three_panels_without_disturbances():
+    from forcechain.analysis.rve import radial_profile
+    from forcechain.plotting import paper
+    from forcechain.reproduce.lengths import wall_profile
+    from forcechain.reproduce.results import StressCorrelation, WallDepth
+    w = np.arange(2.0, 9.0)
+    sc = StressCorrelation(np.arange(0.5, 5, 0.5), np.exp(-np.arange(0.5, 5, 0.5)), np.full(9, 0.01), 0.6,
+                           w, 0.04 / w ** 2, None, 1.0, 2.0, 0.1, 0.04, 0.001, None,
+                           np.arange(1.0, 8.0), np.exp(-np.arange(1.0, 8.0) / 2), np.full(7, 0.01), 1, None, "no fit",
+                           1, "10x12")
+    g = np.random.default_rng(0)
+    dd = [g.uniform(0, 8, 4000) for _ in range(3)]
+    act = [g.uniform(size=d.size) < 0.39 - 0.2 * np.exp(-d / 2) for d in dd]
+    wall = WallDepth({"walls": wall_profile("walls", 12, dd, act, [a * 1.5 for a in act])})
+    assert isinstance(radial_profile(dd[0], act[0].astype(float)), type(wall.profiles["walls"].active))
+    fig = paper.figS1(sc, None, wall)
+    assert len(fig.axes) == 3
+    assert fig.axes[0].lines and fig.axes[2].lines
+    assert fig.axes[1].get_title() == "(b) attenuation of a one-disc disturbance"
