@@ -11,8 +11,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # the types held, for readers and checkers only (nothing is imported at run time)
+    import pandas as pd
+
+    from ..analysis.finite_size import FiniteSizeResult
+    from ..analysis.fits import ExponentialFit
+    from ..analysis.forces import ForceDensity, TailFit
+    from ..analysis.rve import Profile
+    from .scales import Scale
 
 
 # --------------------------------------------------------------------------- section 6: isotropic compaction
@@ -28,7 +38,7 @@ class ActiveFraction:
     1/p, the curvature check; ``n_samples`` counts every isotropic sample.
     """
 
-    limits: object
+    limits: FiniteSizeResult
     quadratic: dict = field(default_factory=dict)
     n_samples: int = 0
     n_by_bc: dict = field(default_factory=dict)
@@ -38,7 +48,7 @@ class ActiveFraction:
 class IsotropicStrain:
     """Section 6: λ/α = (ε11 + ε22)/2α against 1/p, per BC and combined (``limits``: a FiniteSizeResult)."""
 
-    limits: object
+    limits: FiniteSizeResult
 
 
 @dataclass(frozen=True)
@@ -51,7 +61,7 @@ class Packing:
     ``k_from_paper_lambda``: the same from the paper's λ/α.
     """
 
-    k: object
+    k: FiniteSizeResult
     phi: np.ndarray
     alpha: float
     k_from_lambda: tuple
@@ -96,10 +106,10 @@ class ForceDistribution:
     ``range``: the histogram.
     """
 
-    all: object
+    all: ForceDensity
     by_bc: dict
     agreement: dict
-    pooled: object
+    pooled: ForceDensity
     pooled_bcs: tuple
     pooled_forces: np.ndarray
     samples: dict
@@ -126,11 +136,11 @@ class Tail:
     it failed), ``bootstraps``: the bootstraps run, ``failures``: name → message.
     """
 
-    fit: object
+    fit: TailFit | None
     errors: str | None
-    fixed: object
+    fixed: TailFit | None
     errors_fixed: str | None
-    periodic: object
+    periodic: TailFit | None
     errors_periodic: str | None
     fits: dict
     bootstraps: dict
@@ -180,7 +190,7 @@ class StressCorrelation:
     chain_C: np.ndarray
     chain_sem: np.ndarray
     n_chain: int
-    chain_fit: object
+    chain_fit: ExponentialFit | None
     chain_error: str | None
     n_samples: int
     cell: str
@@ -196,9 +206,9 @@ class DisturbanceAttenuation:
     closed per disturbance; ``seconds`` of each re-solve; ``cell``.
     """
 
-    profile: object
-    changed: object
-    fit: object
+    profile: Profile
+    changed: Profile
+    fit: ExponentialFit | None
     error: str | None
     n_disturbances: int
     switched: float
@@ -220,10 +230,10 @@ class WallProfile:
 
     bc: str
     p: int
-    active: object
-    force: object
-    fit_active: object
-    fit_force: object
+    active: Profile
+    force: Profile
+    fit_active: ExponentialFit | None
+    fit_force: ExponentialFit | None
     error: str | None = None
 
 
@@ -250,9 +260,9 @@ class Biaxial:
     ``margin_eps11``/``margin_eps22``: (smallest margin to the asymptote in α, at r).
     """
 
-    table: object
-    samples: object
-    pressure: object
+    table: pd.DataFrame
+    samples: pd.DataFrame | None
+    pressure: pd.DataFrame | None
     envelope: tuple
     envelope_loads: tuple
     tangent_polygon: tuple
@@ -276,8 +286,8 @@ class DirectionalForces:
     ``n_active``: (direction 1, directions 2 and 3); ``cell``; ``n_samples``.
     """
 
-    p1: object
-    p2: object
+    p1: ForceDensity
+    p2: ForceDensity
     n_contacts: tuple
     n_active: tuple
     cell: str
@@ -306,7 +316,7 @@ class Results:
     ``iso_frame``/``periodic_frame`` the per-sample tables of the isotropic campaigns.
     """
 
-    scale: object
+    scale: Scale
     active_fraction: ActiveFraction
     isotropic_strain: IsotropicStrain
     packing: Packing
@@ -320,5 +330,5 @@ class Results:
     counts: dict
     solve_seconds: dict
     methods: tuple
-    iso_frame: object = None
-    periodic_frame: object = None
+    iso_frame: pd.DataFrame | None = None
+    periodic_frame: pd.DataFrame | None = None

@@ -14,11 +14,16 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError, SolverError
 from .scales import campaign_specs, get_scale
+
+if TYPE_CHECKING:
+    from ..io import SolutionArrays
+    from ..lattice import Sample
 
 
 # --------------------------------------------------------------------------- a stored sample
@@ -33,8 +38,8 @@ class StoredSample:
     distance from the perimeter (units of a; +inf in a periodic cell).
     """
 
-    arrays: object
-    sample: object
+    arrays: SolutionArrays
+    sample: Sample
     mid: np.ndarray
     dist: np.ndarray
 
