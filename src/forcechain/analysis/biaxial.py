@@ -23,16 +23,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..mechanics import SQRT3
-
-#: The seven load ratios r = σ11/σ22 of the paper (1 is the isotropic case).
-PAPER_RATIOS = (0.361, 0.5, 2.0 / 3.0, 1.0, SQRT3, 3.0, 10.0)
-
+from .. import published
+from ..lines import bond_lines
 
 def biaxial_stress(r: float, total: float = 2.0) -> tuple[float, float, float]:
     """(σ11, σ22, 0) with σ11/σ22 = r and σ11 + σ22 = total."""
     r = float(r)
-    if not (np.isfinite(r) and r > 1.0 / 3.0):
+    if not (np.isfinite(r) and r > published.SUSTAINABLE_RATIO_MIN):
         raise InputError(f"load ratio r = {r!r} cannot be carried: eq. 11 needs r = σ11/σ22 > 1/3")
     return (total * r / (1.0 + r), total / (1.0 + r), 0.0)
 
@@ -43,8 +40,9 @@ def asymptotes(alpha: float = 1.0) -> dict:
     ``r → ∞``: every C_1 contact closes, ``ε11 = α/2``;
     ``r → 1/3``: every C_2, C_3 contact closes, ``ε22 = 2α/3 − ε11/3``.
     """
-    return {"r_inf": {"eps11": alpha / 2.0},
-            "r_third": {"intercept": 2.0 * alpha / 3.0, "slope": -1.0 / 3.0}}
+    return {"r_inf": {"eps11": published.ASYMPTOTE_EPS11_OVER_ALPHA * alpha},
+            "r_third": {"intercept": published.ASYMPTOTE_EPS22_INTERCEPT * alpha,
+                        "slope": published.ASYMPTOTE_EPS22_SLOPE}}
 
 
 def _theta(s11, s22):
@@ -148,14 +146,15 @@ def wrapping_line_bounds(n_discs: int, bond_i, bond_j, bond_dir, h0, spacing: fl
     """Upper bounds on λ1, λ2, λ3 set by the closed lattice lines of a periodic cell.
 
     In a periodic cell the bonds of one direction k form closed lines (cycles
-    of the map i → j along n_k). Around a closed line the fluctuations cancel,
-    so ``Σ_line δu_l = (line length) · a λ_k`` and ``h ≥ 0`` gives
+    of the map i → j along n_k, found by :func:`forcechain.lines.bond_lines`).
+    Around a closed line the fluctuations cancel, so
+    ``Σ_line δu_l = (line length) · a λ_k`` and ``h ≥ 0`` gives
     ``λ_k ≤ mean over the line of h0_l / a`` for every line: the weakest
     line caps λ_k. When a load drives λ_k onto this cap, that straight line is
     closed from end to end and the strain is set by one row of the sample, not
-    by the bulk (THEORY.md §6): a finite-size artefact of periodic cells (and of
-    rigid walls, by the same argument) that fades only like the fluctuation of a
-    line mean, ~α/√L.
+    by the bulk (docs/theory.md, "Pitfalls"): a finite-size artefact of periodic
+    cells (and of rigid walls, by the same argument) that fades only like the
+    fluctuation of a line mean, ~α/√L.
 
     Returns (3,) the caps (min over lines of the mean gap per a), NaN for a
     direction whose bonds do not form closed lines (a sample with a boundary).
@@ -164,28 +163,18 @@ def wrapping_line_bounds(n_discs: int, bond_i, bond_j, bond_dir, h0, spacing: fl
     bj = np.asarray(bond_j, dtype=np.int64)
     bk = np.asarray(bond_dir, dtype=np.int64)
     h = np.asarray(h0, dtype=np.float64) / spacing
+    line = bond_lines(n_discs, bi, bj, bk)
     caps = np.full(3, np.nan)
     for k in (1, 2, 3):
         m = bk == k
         if m.sum() != n_discs:
             continue
         nxt = np.full(n_discs, -1, dtype=np.int64)
-        gap = np.zeros(n_discs)
         nxt[bi[m]] = bj[m]
-        gap[bi[m]] = h[m]
-        if np.any(nxt < 0) or np.unique(nxt).size != n_discs:
+        if np.any(nxt < 0) or np.unique(nxt).size != n_discs:  # not one bond in and one out at every disc
             continue
-        label = np.full(n_discs, -1, dtype=np.int64)
-        best = np.inf
-        for start in range(n_discs):
-            if label[start] >= 0:
-                continue
-            s, cnt, i = 0.0, 0, start
-            while label[i] < 0:
-                label[i] = start
-                s += gap[i]
-                cnt += 1
-                i = nxt[i]
-            best = min(best, s / cnt)
-        caps[k - 1] = best
+        lab = line[m]
+        count = np.bincount(lab)
+        used = count > 0
+        caps[k - 1] = float(np.min(np.bincount(lab, weights=h[m])[used] / count[used]))
     return caps
