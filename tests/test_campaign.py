@@ -281,7 +281,7 @@ def test_reference_store_is_physical_and_loadable(reference):
 def test_a_store_of_another_campaign_is_refused_unless_extended(reference, tmp_path):
     store = tmp_path / "store"
     shutil.copytree(reference, store)
-    with pytest.raises(InputError, match=r"was made by a different campaign \(samples differ .*use --extend"):
+    with pytest.raises(InputError, match=r"was made by a different campaign \(samples differ .*use extend=True"):
         run_campaign({**SPEC, "samples": 3}, store, progress=False)
     with pytest.raises(InputError, match=r"cannot be extended: seed = 8 but the store was made with seed = 7"):
         run_campaign({**SPEC, "seed": 8}, store, progress=False, extend=True)
@@ -456,7 +456,7 @@ def test_unreachable_scheduler_is_one_line(spec_file, tmp_path, monkeypatch):
     with socket.socket() as s:  # a loopback port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    with pytest.raises(InputError, match=rf"--scheduler tcp://127.0.0.1:{port}: no Dask scheduler answered"):
+    with pytest.raises(InputError, match=rf"scheduler = 'tcp://127.0.0.1:{port}': no Dask scheduler answered"):
         run_campaign(spec_file, tmp_path / "store", scheduler=f"tcp://127.0.0.1:{port}", progress=False)
     with pytest.raises(InputError, match="not both"):
         run_campaign(spec_file, tmp_path / "store", scheduler=f"tcp://127.0.0.1:{port}", workers=1)

@@ -80,7 +80,7 @@ def test_area_conventions():
 
 
 def test_bc_sample_mismatch_errors():
-    with pytest.raises(fc.InputError, match="periodic needs a periodic cell"):
+    with pytest.raises(fc.InputError, match="bc = 'periodic' needs a periodic cell, not a hexagon: use bc='walls'"):
         fc.assemble(fc.hexagon(4), "periodic")
     with pytest.raises(fc.InputError, match="needs a rectangle or a hexagon"):
         fc.assemble(fc.periodic_cell(6, 6), "walls")

@@ -118,11 +118,8 @@ def certify(problem, force, U, active, tol: float = CERTIFICATE_TOL,
     work_f = float(h0 @ f)
     work_u = float(F @ U)
     dual_gap = abs(work_u - work_f) / max(abs(work_f), fs * hs * 1e-300, np.finfo(float).tiny)
-    res = G.T @ f - F
-    md = G.shape[1] - problem.n_strain
-    eq = float(np.max(np.abs(res[:md]), initial=0.0)) / fs
-    if problem.n_strain:
-        eq = max(eq, float(np.max(np.abs(res[md:]))) / float(np.max(np.abs(F[md:]))))
+    # each equation relative to its own scale: f_s on the discs, max |F_ε| on the strain rows
+    eq = float(np.max(np.abs(G.T @ f - F) / problem.equilibrium_scale, initial=0.0))
     comp = float(np.max(np.abs(f * gap), initial=0.0)) / (fs * hs)
     neg_gap = max(0.0, -float(gap.min(initial=0.0))) / hs
     neg_f = max(0.0, -float(f.min(initial=0.0))) / fs

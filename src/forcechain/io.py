@@ -111,7 +111,7 @@ def read_h5(path) -> dict:
     """Read a solution file into a dict: ``{"contacts": {...}, "discs": {...}, "attrs": {...}, ...}``."""
     path = Path(path)
     if not path.exists():
-        raise InputError(f"file {str(path)!r} does not exist: give an HDF5 file written by forcechain solve --out")
+        raise InputError(f"file {str(path)!r} does not exist: give an HDF5 file written by forcechain.io.write_solution")
     try:
         with h5py.File(path, "r") as h:
             if h.attrs.get("format") != "forcechain-solution":

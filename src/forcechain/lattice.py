@@ -282,14 +282,6 @@ def hexagon(p: int, *, alpha=None, seed=None, delta=None, spacing: float = 1.0) 
     return _make("hexagon", (p,), ix2, row, False, spacing, delta, alpha, seed)
 
 
-def n_discs_of(kind: str, dims) -> int:
-    """Number of discs of a sample without building it."""
-    if kind == "hexagon":
-        p = int(dims[0])
-        return 3 * p * (p - 1) + 1
-    return int(dims[0]) * int(dims[1])
-
-
 def build(kind: str, dims, **kw) -> Sample:
     """Build a sample by kind name: ``build("hexagon", (p,), seed=1)``."""
     if kind == "periodic":

@@ -135,9 +135,9 @@ def assemble(sample: Sample, bc="periodic", stress=(1.0, 1.0, 0.0)) -> Problem:
     Fk = check_sustainable(stress, a)
     stress = np.asarray(stress, dtype=np.float64)
     if isinstance(bc, Periodic) and not sample.periodic:
-        raise InputError(f"boundary condition periodic needs a periodic cell, not a {sample.kind}: use --bc walls or --bc pressure")
+        raise InputError(f"bc = 'periodic' needs a periodic cell, not a {sample.kind}: use bc='walls' or bc='pressure'")
     if not isinstance(bc, Periodic) and sample.periodic:
-        raise InputError(f"boundary condition {bc.name} needs a rectangle or a hexagon, not a periodic cell: use --bc periodic")
+        raise InputError(f"bc = {bc.name!r} needs a rectangle or a hexagon, not a periodic cell: use bc='periodic'")
     if isinstance(bc, Periodic) and min(sample.dims) < SMALL_PERIODIC_SIDE:
         warnings.warn(
             f"periodic cell {sample.dims[0]}x{sample.dims[1]} is small: below about {SMALL_PERIODIC_SIDE} discs per side "

@@ -105,8 +105,8 @@ def _client(workers, scheduler, n_pending: int, progress: bool):
             client = Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered ({msg}): start one with "
-                             "`dask scheduler` and workers with `dask worker ADDRESS`, or omit --scheduler") from None
+            raise InputError(f"scheduler = {scheduler!r}: no Dask scheduler answered ({msg}): start one with "
+                             "`dask scheduler` and workers with `dask worker ADDRESS`, or give scheduler=None") from None
         try:
             n = len(client.scheduler_info().get("workers", {}))
             if n == 0:
@@ -137,11 +137,11 @@ def _client(workers, scheduler, n_pending: int, progress: bool):
 def _check_executor(workers, scheduler) -> None:
     """The one check of ``workers``/``scheduler`` shared by :func:`cluster` and :func:`run_campaign`."""
     if workers is not None and scheduler is not None:
-        raise InputError("give either --workers (local cluster) or --scheduler (existing cluster), not both")
+        raise InputError("give either workers (a local cluster) or scheduler (an existing cluster), not both")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError(f"--workers {workers!r} must be an integer ≥ 1")
+        raise InputError(f"workers = {workers!r} must be an integer ≥ 1, e.g. 2")
     if isinstance(scheduler, str) and not scheduler.strip():
-        raise InputError("--scheduler is empty: give an address such as tcp://127.0.0.1:8786")
+        raise InputError("scheduler is empty: give an address such as tcp://127.0.0.1:8786")
 
 
 @contextmanager

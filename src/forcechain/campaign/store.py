@@ -56,7 +56,7 @@ class Store:
         try:
             self.root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise InputError(f"--store {str(self.root)!r} cannot be created: {exc.strerror}") from None
+            raise InputError(f"store {str(self.root)!r} cannot be created: {exc.strerror}: give a writable directory") from None
         fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             try:
@@ -91,7 +91,7 @@ class Store:
             if not extend:
                 raise InputError(
                     f"store {str(self.root)!r} was made by a different campaign ({', '.join(differ)} differ from "
-                    f"{self.spec_path}): use --extend to add this campaign's tasks to it, or another --store")
+                    f"{self.spec_path}): use extend=True to add this campaign's tasks to it, or another store")
             bad = old.same_results_as(spec)
             if bad:
                 k = bad[0]
@@ -276,7 +276,7 @@ def _show(v) -> str:
 def _check_store(store) -> Store:
     st = Store(store)
     if not st.root.is_dir():
-        raise InputError(f"store {str(st.root)!r} does not exist: run `forcechain campaign run FILE --store {st.root}` first")
+        raise InputError(f"store {str(st.root)!r} does not exist: run the campaign into it first (run_campaign)")
     return st
 
 

@@ -197,6 +197,19 @@ class Disturbance:
         return cls(**v, group=group)
 
 
+def _one_thread():
+    """MKL (PARDISO) held to one thread for a disturbance run, as the campaign's Dask workers are (Dask sets
+    OMP_NUM_THREADS = 1 in them). Otherwise the thread policy gives a run the cores that happen to be idle, and
+    a factorisation's rounding, and so the |Δf| at rounding level that the attenuation fit sees, depend on its
+    thread count: the same disturbances gave an attenuation length differing in the ninth digit on a loaded
+    machine."""
+    from threadpoolctl import ThreadpoolController
+
+    from ..solvers.linalg import pardiso_available
+    pardiso_available()  # MKL loaded, so that the controller sees it
+    return ThreadpoolController().select(internal_api="mkl").limit(limits=1)
+
+
 def _perturb_one(args):
     """Disturb one disc of a stored periodic packing, re-solve: a :class:`Disturbance`, or a failure message (worker)."""
     path, k, seed, method, out_path = args
@@ -215,7 +228,8 @@ def _perturb_one(args):
         t0 = time.perf_counter()
         try:
             prob = assemble(s.with_delta(delta), "periodic", tuple(base.stress))
-            sol = solve(prob, method=method, progress=False)  # no per-solve bars inside the workers
+            with _one_thread():
+                sol = solve(prob, method=method, progress=False)  # no per-solve bars inside the workers
             sol.raise_for_status()
         except SolverError as exc:  # one failed disturbance is reported, not fatal (it is retried on the next run)
             return f"{Path(path).name} disturbance {k}: {exc}"

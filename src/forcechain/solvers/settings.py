@@ -25,8 +25,15 @@ from ..errors import InputError
 #: Accepted ξ laws of the viscous dynamics → exponent p of ξ(h) = η a (a/h)^p.
 XI_LAWS = {"1/h": 1.0, "1/h^1.5": 1.5, "1/h^2": 2.0}
 
-__all__ = ["XI_LAWS", "PardisoSettings", "ExactSettings", "RepairSettings", "IPMSettings", "SweepSettings",
-           "HighsSettings", "ViscousSettings", "with_options"]
+__all__ = ["XI_LAWS", "check_backend", "PardisoSettings", "ExactSettings", "RepairSettings", "IPMSettings",
+           "SweepSettings", "HighsSettings", "ViscousSettings", "with_options"]
+
+
+def check_backend(backend, allowed=("auto", "pardiso", "superlu"), what: str = "") -> None:
+    """A one-line error unless ``backend`` is one of ``allowed`` (the name only; whether it is installed is
+    :func:`forcechain.solvers.linalg.resolve_backend`'s to say)."""
+    if backend not in allowed:
+        raise InputError(f"backend {backend!r} is unknown{what}: use one of {', '.join(allowed)}")
 
 
 def _integer(name, value, minimum, example):
@@ -247,7 +254,6 @@ class IPMSettings:
                          ("reduce_open", 3e-3), ("reduce_readmit", 3e-2), ("reduced_cg_tol", 0.1)):
             _number(name, getattr(self, name), 0.0, ex)
         _number("single_mu", self.single_mu, 0.0, 1e-4, finite=False)
-        from .linalg.factor import check_backend
         check_backend(self.backend, ("auto", "pardiso", "superlu"))
 
 
@@ -348,7 +354,6 @@ class ViscousSettings:
             raise InputError(f"regularization = {self.regularization!r} must be in [0, {self.max_regularization:g}], "
                              "e.g. 1e-15")
         _number("force_decay", self.force_decay, 0.0, 0.5, open_low=True, high=1.0)
-        from .linalg.factor import check_backend
         check_backend(self.backend, ("auto", "pardiso", "cholmod", "superlu"), what=" for viscous")
 
 

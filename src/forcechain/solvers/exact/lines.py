@@ -7,8 +7,8 @@ J (one per direction) are set apart; a complete lattice line of a direction must
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
+
+from ...lines import bond_lines
 
 __all__ = ["complete_lines", "pick_rows"]
 
@@ -32,28 +32,24 @@ def complete_lines(problem, idx) -> list[list[np.ndarray]]:
         return out
     n = problem.sample.n_discs
     movable = np.any(problem.disc_dof >= 0, axis=1)
-    ci, cj, cd = problem.contact_i, problem.contact_j, problem.contact_dir.astype(np.int64) - 1
-    # nodes: (disc, direction) for movable discs; each fixed end is a node of its own, so lines end there
-    full = np.bincount(np.concatenate([3 * ci[movable[ci]] + cd[movable[ci]], 3 * cj[movable[cj]] + cd[movable[cj]]]),
-                       minlength=3 * n)
-    i, j, d = ci[idx], cj[idx], cd[idx]
-    k = idx.size
-    own = 3 * n + np.arange(k)
-    a = np.where(movable[i], 3 * i + d, own)
-    b = np.where(movable[j], 3 * j + d, own)
-    inc = np.bincount(np.concatenate([a[movable[i]], b[movable[j]]]), minlength=3 * n + k)
-    graph = sp.coo_matrix((np.ones(k), (a, b)), shape=(3 * n + k, 3 * n + k))
-    _, label = connected_components(graph, directed=False)
-    # a line is complete when each of its movable discs has all its contacts of that direction in C
-    short = np.zeros(3 * n + k, dtype=bool)
-    short[: 3 * n] = inc[: 3 * n] < full
-    broken = np.zeros(int(label.max()) + 1, dtype=bool)
-    broken[label[short]] = True
-    comp = label[a]
-    pos = np.nonzero(~broken[comp])[0]
+    ci, cj = problem.contact_i, problem.contact_j
+    # the lines of the whole contact network, cut at the fixed discs; a line is complete when C holds all of it
+    label = bond_lines(n, ci, cj, problem.contact_dir, breaks=~movable)
+    in_c = np.zeros(problem.n_contacts, dtype=bool)
+    in_c[idx] = True
+    complete = np.ones(int(label.max()) + 1, dtype=bool)
+    complete[label[~in_c]] = False
+    lab = label[idx]
+    pos = np.nonzero(complete[lab])[0]
     if pos.size:
-        pos = pos[np.argsort(comp[pos], kind="stable")]
-        for line in np.split(pos, np.nonzero(np.diff(comp[pos]))[0] + 1):
+        # lines in the order of their least node (disc, direction) among C's contacts, positions ascending
+        i, j, d = ci[idx], cj[idx], problem.contact_dir[idx].astype(np.int64) - 1
+        own = 3 * n + np.arange(idx.size)
+        node = np.minimum(np.where(movable[i], 3 * i + d, own), np.where(movable[j], 3 * j + d, own))
+        first = np.full(complete.size, np.iinfo(np.int64).max)
+        np.minimum.at(first, lab, node)
+        pos = pos[np.argsort(first[lab[pos]], kind="stable")]
+        for line in np.split(pos, np.nonzero(np.diff(lab[pos]))[0] + 1):
             out[int(d[line[0]])].append(line)
     return out
 

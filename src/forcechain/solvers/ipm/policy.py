@@ -17,12 +17,11 @@ import numpy as np
 from ..exact import ExactSolver
 from ..finish import finish
 
-__all__ = ["CandidateSets", "DONE", "STOP", "GO_ON"]
+__all__ = ["CandidateSets", "STOP", "GO_ON"]
 
-#: What :meth:`CandidateSets.consider` tells the iteration: a Solution ends it; these go on or stop it.
+#: What :meth:`CandidateSets.consider` tells the iteration besides a Solution (which ends it): go on, or stop.
 GO_ON = "go on"
 STOP = "stop"
-DONE = "done"
 
 
 class CandidateSets:

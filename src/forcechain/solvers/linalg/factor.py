@@ -14,6 +14,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ...errors import InputError
+from ..settings import check_backend
 from .pardiso import PardisoFactor, mkl_error, pardiso_available
 
 __all__ = ["BACKENDS", "SuperLUFactor", "CholmodFactor", "check_backend", "resolve_backend", "symmetric_factor",
@@ -120,13 +121,6 @@ def _available(name: str) -> bool:
     if name == "cholmod":
         return cholmod_available()
     return True
-
-
-def check_backend(backend, allowed=BACKENDS, what: str = "") -> None:
-    """A one-line error unless ``backend`` is one of ``allowed`` (the name only; availability is
-    :func:`resolve_backend`'s)."""
-    if backend not in allowed:
-        raise InputError(f"backend {backend!r} is unknown{what}: use one of {', '.join(allowed)}")
 
 
 def resolve_backend(backend: str = "auto", allowed=BACKENDS, what: str = "") -> str:
