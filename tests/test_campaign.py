@@ -375,6 +375,7 @@ def test_failures_are_recorded_then_retried_and_extend_adds_samples(reference, t
     assert df.set_index("key").loc[ref.index, cols].equals(ref[cols])
 
 
+@pytest.mark.slow
 def test_runner_sigkilled_then_restarted_loses_nothing(reference, spec_file, tmp_path):
     store = tmp_path / "store"
     proc = _popen(["-m", "forcechain.cli", "campaign", "run", str(spec_file), "--store", str(store),
@@ -400,6 +401,7 @@ def test_runner_sigkilled_then_restarted_loses_nothing(reference, spec_file, tmp
     _assert_same_results(store, reference)
 
 
+@pytest.mark.slow
 def test_worker_killed_mid_task_is_retried(reference, spec_file, tmp_path):
     store = tmp_path / "store"
     marks = tmp_path / "marks"
@@ -423,6 +425,7 @@ def test_worker_killed_mid_task_is_retried(reference, spec_file, tmp_path):
     _assert_same_results(store, reference)
 
 
+@pytest.mark.slow
 def test_existing_dask_scheduler_and_worker(reference, spec_file, tmp_path):
     sched_file = tmp_path / "scheduler.json"
     scheduler = _popen(["-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",

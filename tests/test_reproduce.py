@@ -34,6 +34,7 @@ def quick(tmp_path_factory):
     return out, code
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_quick_writes_every_file(quick):
     out, code = quick
     assert code == 0
@@ -47,6 +48,7 @@ def test_quick_writes_every_file(quick):
     assert "src=\"fig" not in html
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_quick_summary_has_every_quantity_with_paper_values(quick):
     out, _ = quick
     s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
@@ -78,6 +80,7 @@ def test_quick_summary_has_every_quantity_with_paper_values(quick):
     assert s["notes"], "the report must discuss the comparisons"
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_quick_numbers_obey_exact_identities(quick):
     """Checks that hold whatever the sample size (they can fail if the pipeline is wrong)."""
     out, _ = quick
@@ -91,6 +94,7 @@ def test_quick_numbers_obey_exact_identities(quick):
     assert abs(Q["k_packing"]["ours"] - (1 - 2 * Q["lambda_over_alpha_limit_periodic"]["ours"])) < 0.05
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_rerun_resumes_without_solving_again(quick):
     out, _ = quick
     stored = sorted((out / "store").rglob("*.h5")) + sorted((out / "store").rglob("*.npz"))
@@ -112,6 +116,7 @@ def _first_section(text: str, start: str, end: str) -> str:
     return text[i:text.index(end, i)]
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_report_opens_with_the_published_numbers_in_words(quick):
     out, _ = quick
     html = (out / "report.html").read_text(encoding="utf-8")
@@ -134,6 +139,7 @@ def test_report_opens_with_the_published_numbers_in_words(quick):
         assert f"]({k}.png)" in md
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_report_can_be_written_again_from_summary_json(quick, tmp_path):
     out, _ = quick
     s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
@@ -229,6 +235,7 @@ def test_a_disturbance_survives_its_file(tmp_path):
     np.testing.assert_array_equal(back.r, d.r)
 
 
+@pytest.mark.slow  # the quick reproduction (≈ 45 s on 2 cores)
 def test_quick_gives_the_golden_numbers(quick):
     """Every quantity of ``reproduce --scale quick`` (ours and its error) as recorded in
     ``tests/data/reproduce_quick_golden.json``, to 1e-12 (timings and provenance aside). The record changes only
