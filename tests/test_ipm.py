@@ -242,8 +242,12 @@ def test_unknown_option_through_the_front_door():
 
 
 def test_progress_bar_on_request_only(capsys):
+    """No bar with progress=False, nor with None on a solve of well under its 3 s delay (the postfix updates used to
+    draw it at once); with True, the bar."""
     p = fc.assemble(fc.hexagon(9, seed=1), "walls")
     solve_ipm(p, progress=False)
+    assert "ipm" not in capsys.readouterr().err
+    solve_ipm(p)
     assert "ipm" not in capsys.readouterr().err
     solve_ipm(p, progress=True)
     assert "ipm hexagon p=9" in capsys.readouterr().err

@@ -43,6 +43,13 @@ def _progress_bar(progress, total, desc):
                 bar_format="{desc}: {n_fmt} it [{elapsed}] {postfix}")
 
 
+def _postfix(bar, text: str) -> None:
+    """Show ``text`` on the bar, now if the bar is already on screen (a refresh would draw it before its delay)."""
+    bar.set_postfix_str(text, refresh=False)
+    if bar.format_dict["elapsed"] >= bar.delay:
+        bar.refresh()
+
+
 def normal_equations_for(problem, settings: IPMSettings) -> NormalEquations:
     """The whole normal matrix of ``problem`` as ``settings`` ask for it: in single precision from
     ``single_min_unknowns`` unknowns on, where reduced matrices are used (``reduce_min_unknowns``)."""
@@ -102,7 +109,7 @@ def _run(problem, ne, st: IPMSettings, tol, start, progress, t0, snapshot):
     def report(status):
         """The finishing steps on the bar: an exact solve or a mending round can take minutes at 10⁶ discs."""
         if bar is not None:
-            bar.set_postfix_str(f"it {it}: {status}")
+            _postfix(bar, f"it {it}: {status}")
     version = _version(ne.backend)
     policy = CandidateSets(problem, ne, scaled, traj, settings=st, tol=tol, t0=t0, version=version,
                            warm=start is not None, report=report)
@@ -139,8 +146,8 @@ def _run(problem, ne, st: IPMSettings, tol, start, progress, t0, snapshot):
                         step=min(step.primal, step.dual),
                         kept=1.0 if mat.kept is None else float(mat.kept.mean()))
             if bar is not None:
+                bar.set_postfix_str(f"mu={traj.last('mu'):.1e} undecided={undecided}", refresh=False)
                 bar.update(1)
-                bar.set_postfix_str(f"mu={traj.last('mu'):.1e} undecided={undecided}")
             policy.record(it, traj.last("mu"), ratio, f, U)
             outcome = policy.consider(it, point, ratio, undecided)
             if outcome is STOP:
