@@ -136,6 +136,21 @@ def spec_file(tmp_path):
 
 # --------------------------------------------------------------------------- spec
 
+def test_solver_settings_pass_through_the_options_table_nested_ones_as_sub_tables(tmp_path):
+    """[options] holds fields of the method's settings, [options.exact] those of its nested ExactSettings: the
+    canonical form keeps both, and a task solves with them (here a cap of iterations the solve cannot meet,
+    which shows in its answer)."""
+    d = {**SPEC, "bc": ["periodic"], "periodic": ["30x30"], "rectangle": [], "hexagon": [], "stress": [[1, 1, 0]],
+         "samples": 1, "method": "ipm", "options": {"max_iter": 3, "exact": {"update_min_contacts": 0}}}
+    spec = load_spec(d)
+    canon = tmp_path / "canon.toml"
+    canon.write_text(spec.to_toml())
+    assert "[options.exact]" in canon.read_text() and load_spec(canon) == spec
+    assert spec.to_dict()["options"] == {"max_iter": 3, "exact": {"update_min_contacts": 0}}
+    out = run_task(expand_tasks(spec)[0])
+    assert not out["ok"] and out["row"]["iterations"] == 3
+
+
 def test_spec_file_dict_and_canonical_form_agree(spec_file, tmp_path):
     a = load_spec(spec_file)
     b = load_spec(SPEC)
@@ -175,7 +190,10 @@ BAD = [
     ({"method": "simplex"}, r'method: "simplex" is unknown'),
     ({"tol": -1}, r"tol: -1 must be in \(0, 1\)"),
     ({"save_solutions": "yes"}, r'save_solutions: "yes" is not true or false'),
-    ({"options": {"a": {"b": 1}}}, r"options.a: \{b = 1\} is not a string, number or boolean"),
+    ({"options": {"a": {"b": [1]}}}, r"options.a.b: \[1\] is not a string, number or boolean"),
+    ({"options": {"max_itr": 5}}, r"options: method 'ipm' does not take these options \['max_itr'\]: use fields of IPMSettings"),
+    ({"options": {"exact": {"update_max": 5}}}, r"options: option 'ipm.exact' has no fields \['update_max'\]: use fields of ExactSettings"),
+    ({"options": {"max_iter": 0}}, r"options: max_iter = 0 must be an integer ≥ 1"),
     ({"bc": ["walls"]}, r'periodic: periodic cells are only solved with bc "periodic"'),
     ({"bc": ["periodic"]}, r'rectangle: rectangles are solved with bc "walls" or "pressure"'),
     ({"bc": ["pressure"], "periodic": [], "rectangle": [], "hexagon": []}, r'bc: "pressure" needs rectangles or hexagons'),

@@ -16,8 +16,10 @@ combination* of its lists::
     tol = 1e-8                      # certificate tolerance; default 1e-8
     save_solutions = true           # keep the full HDF5 solution of each sample; default true
     description = "free text"       # optional
-    [options]                       # optional solver keywords, passed to forcechain.solve
-    # e.g. xi = "1/h" for method = "viscous"
+    [options]                       # optional: fields of the method's settings, passed to forcechain.solve
+    # e.g. xi = "1/h" for method = "viscous", max_iter = 120 for "ipm"
+    [options.exact]                 # a nested settings object (ExactSettings, RepairSettings, PardisoSettings)
+    # e.g. update_min_contacts = 0
 
 Periodic cells pair with ``bc = "periodic"`` only; rectangles and hexagons with
 ``walls`` and ``pressure`` only. A list that no boundary condition can use, or
@@ -105,7 +107,7 @@ class CampaignSpec:
             "rectangle": [f"{a}x{b}" for a, b in self.rectangle],
             "hexagon": list(self.hexagon), "stress": [list(s) for s in self.stress],
             "method": self.method, "tol": self.tol, "save_solutions": self.save_solutions,
-            "options": dict(self.options),
+            "options": options_dict(self.options),
         }
 
     def to_toml(self) -> str:
@@ -114,8 +116,12 @@ class CampaignSpec:
         opts = d.pop("options")
         lines = ["# forcechain campaign, canonical form (written by forcechain; edit the original file instead)"]
         lines += [f"{k} = {_toml_value(d[k])}" for k in KEYS if k in d]
-        if opts:
-            lines += ["", "[options]"] + [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in opts.items()]
+        flat = {k: v for k, v in opts.items() if not isinstance(v, dict)}
+        if flat:
+            lines += ["", "[options]"] + [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in flat.items()]
+        for k, sub in opts.items():
+            if isinstance(sub, dict):
+                lines += ["", f"[options.{k}]"] + [f"{json.dumps(k2)} = {_toml_value(v)}" for k2, v in sub.items()]
         return "\n".join(lines) + "\n"
 
     def same_results_as(self, other: "CampaignSpec") -> list[str]:
@@ -261,12 +267,19 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
     options = d.get("options", {})
     if not isinstance(options, dict):
         raise err("options", f"{_show(options)} is not a table: give [options] with key = value lines")
+    flat = {}
     for k, v in options.items():
         if k == "tol":
             raise err("options.tol", "give tol as a top-level key, not a solver option")
-        if isinstance(v, float) and not math.isfinite(v) or not isinstance(v, (str, int, float, bool)):
-            raise err(f"options.{k}", f"{_show(v)} is not a string, number or boolean")
-    options = tuple(sorted(options.items()))
+        if isinstance(v, dict):  # a nested settings object, e.g. [options.exact]
+            for k2, v2 in v.items():
+                _scalar_option(v2, f"options.{k}.{k2}", err)
+            flat[k] = tuple(sorted(v.items()))
+        else:
+            _scalar_option(v, f"options.{k}", err)
+            flat[k] = v
+    options = tuple(sorted(flat.items()))
+    _check_options(method, options, err)
 
     for nx, ny in periodic:
         if min(nx, ny) < _SMALL_SIDE:
@@ -297,6 +310,31 @@ def _show(v) -> str:
 def _num(x: float) -> str:
     r = repr(float(x))
     return r[:-2] if r.endswith(".0") else r
+
+
+def _scalar_option(v, where, err):
+    if isinstance(v, float) and not math.isfinite(v) or not isinstance(v, (str, int, float, bool)):
+        raise err(where, f"{_show(v)} is not a string, number or boolean")
+
+
+def options_dict(options) -> dict:
+    """The solver keywords of a spec's ``options`` (nested settings, stored as pairs, back to dicts)."""
+    return {k: dict(v) if isinstance(v, tuple) else v for k, v in options}
+
+
+def _check_options(method, options, err):
+    """The options are fields of the method's settings (``"auto"`` with options runs the interior point)."""
+    from ..errors import InputError
+    from ..solvers import METHODS
+    from ..solvers.settings import with_options
+    if not options:
+        return
+    name = "ipm" if method == "auto" else method
+    kind = METHODS[name][1]
+    try:
+        with_options(kind(), {k: v for k, v in options_dict(options).items() if k != "progress"}, name)
+    except InputError as exc:
+        raise err("options", str(exc)) from None
 
 
 def _toml_value(v) -> str:

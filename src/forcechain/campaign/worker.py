@@ -134,6 +134,7 @@ def run_task(task: Task) -> dict:
     from ..lattice import build
     from ..problem import assemble
     from ..solvers import solve
+    from .spec import options_dict
 
     host = socket.gethostname()
     t0 = time.perf_counter()
@@ -144,7 +145,7 @@ def run_task(task: Task) -> dict:
             _test_hook(task)
             sample = build(task.kind, task.dims, alpha=task.alpha, seed=task.seed_sequence())
             problem = assemble(sample, task.bc, task.stress)
-            opts = dict(task.options)
+            opts = options_dict(task.options)
             opts.setdefault("progress", False)  # no per-solve bars inside the workers: the campaign has its own
             sol = solve(problem, method=task.method, tol=task.tol, **opts)
         except Exception as exc:  # noqa: BLE001 - recorded, the campaign goes on

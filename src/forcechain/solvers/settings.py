@@ -364,8 +364,8 @@ def with_options(settings, options: dict, name: str):
     names = {f.name for f in dataclasses.fields(settings)}
     unknown = sorted(set(options) - names)
     if unknown:
-        raise InputError(f"method {name!r} does not take these options {unknown}: use fields of "
-                         f"{type(settings).__name__} ({', '.join(sorted(names))})")
+        what = f"option {name!r} has no fields" if "." in name else f"method {name!r} does not take these options"
+        raise InputError(f"{what} {unknown}: use fields of {type(settings).__name__} ({', '.join(sorted(names))})")
     changes = {}
     for key, value in options.items():
         current = getattr(settings, key)
