@@ -5,8 +5,8 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "forcechain"
 
-_CORE = {"errors", "version", "provenance", "published", "mechanics", "lines", "boundary", "lattice", "problem",
-         "certificate", "solution"}
+_CORE = {"errors", "version", "provenance", "published", "mechanics", "lines", "boundary", "lattice", "packing",
+         "packing_io", "problem", "certificate", "solution"}
 _SOLVERS = {"solvers", "solvers.settings", "solvers.linalg", "solvers.exact", "solvers.finish", "solvers.highs",
             "solvers.ipm", "solvers.viscous", "solvers.sweep"}
 _METHOD = {"errors", "version", "certificate", "solution", "solvers.settings", "solvers.linalg", "solvers.exact",
@@ -15,7 +15,8 @@ _METHOD = {"errors", "version", "certificate", "solution", "solvers.settings", "
 #: component → the components it may import (its own modules aside).
 ALLOWED = {
     "errors": set(), "version": set(), "provenance": set(), "published": set(),
-    "mechanics": {"errors"}, "lines": {"errors"}, "boundary": {"errors"},
+    "mechanics": {"errors"}, "lines": {"errors"}, "boundary": {"errors"}, "packing": {"errors"},
+    "packing_io": {"errors", "packing", "lattice", "mechanics"},
     "lattice": {"errors", "mechanics"},
     "problem": {"errors", "mechanics", "lattice", "boundary"},
     "certificate": {"errors", "mechanics"},

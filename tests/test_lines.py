@@ -65,8 +65,8 @@ def test_bond_lines_rejects_bad_input():
         bond_lines(3, [0, 1], [1], [1, 1])
     with pytest.raises(InputError, match="disc indices 0 … 2"):
         bond_lines(3, [0], [3], [1])
-    with pytest.raises(InputError, match="directions 1, 2 or 3"):
-        bond_lines(3, [0], [1], [4])
+    with pytest.raises(InputError, match="directions 1 … K"):
+        bond_lines(3, [0], [1], [0])
     with pytest.raises(InputError, match="boolean mask of the 3 discs"):
         bond_lines(3, [0], [1], [1], breaks=[True])
 
@@ -118,3 +118,15 @@ def test_wrapping_line_bounds_by_hand_and_nan_with_a_boundary():
     assert caps[0] == pytest.approx(0.01)  # the weaker row: mean of (0 + 0.02)/2 over its two bonds
     r = fc.rectangle(4, 4, alpha=0.01, seed=0)
     assert np.all(np.isnan(wrapping_line_bounds(r.n_discs, r.bond_i, r.bond_j, r.bond_dir, r.h0, r.spacing)))
+
+
+def test_bond_lines_of_an_fcc_cell_are_its_closed_rows_in_six_directions():
+    """FCC cell 4×4×4: each of the six directions' bonds form closed lines of 2·4 bonds (a line advances one
+    half cube side along two axes per bond, and wraps after 8 bonds), 6 · 256 / 8 lines in all."""
+    import forcechain as fc
+    s = fc.fcc_cell(4, 4, 4, seed=1)
+    lab = bond_lines(s.n_discs, s.bond_i, s.bond_j, s.bond_dir)
+    counts = np.bincount(lab)
+    assert np.all(counts == 8) and counts.size == 6 * s.n_discs // 8
+    for k in range(1, 7):  # a line holds bonds of one direction only
+        assert np.unique(s.bond_dir[np.isin(lab, lab[s.bond_dir == k])]).tolist() == [k]

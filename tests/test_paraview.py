@@ -44,8 +44,13 @@ def _render(tmp_path) -> np.ndarray:
     export_vtk(sol, tmp_path / "hex12.vtp")
     (tmp_path / "hex12_tubes.py").write_text(recipe(), encoding="utf-8")
     cmd = ["xvfb-run", "-a", "pvbatch", "hex12_tubes.py"]
-    r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     png = tmp_path / "hex12_tubes.png"
+    for _ in range(3):
+        # pvbatch 5.11 under Xvfb sometimes aborts (SIGABRT) on a loaded machine before it renders; the same
+        # script then runs on a second try (seen: 1 run in ~10): retry an abort, fail on anything else
+        r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        if r.returncode not in (134, -6):
+            break
     assert r.returncode == 0 and png.exists(), f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr[-3000:]}"
     import matplotlib.image as mpimg
     return mpimg.imread(png)[..., :3]  # floats in [0, 1]

@@ -82,7 +82,7 @@ def test_area_conventions():
 def test_bc_sample_mismatch_errors():
     with pytest.raises(fc.InputError, match="bc = 'periodic' needs a periodic cell, not a hexagon: use bc='walls'"):
         fc.assemble(fc.hexagon(4), "periodic")
-    with pytest.raises(fc.InputError, match="needs a rectangle or a hexagon"):
+    with pytest.raises(fc.InputError, match="bc = .walls. needs a bounded sample, not a periodic cell: use bc=.periodic."):
         fc.assemble(fc.periodic_cell(6, 6), "walls")
     with pytest.raises(fc.InputError, match="unknown: use one of periodic, walls, pressure"):
         fc.assemble(fc.hexagon(4), "slip")

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .mechanics import DIRECTIONS
+from .mechanics import dyads
 
 #: Default tolerance of every relative residual.
 CERTIFICATE_TOL = 1e-8
@@ -24,13 +24,13 @@ RANK_TEST_MAX = 600
 class Isostaticity:
     """Counts of the force-carrying structure.
 
-    ``dof_balance = n_active − (n_dof_loaded − n_chain − n_single)``: zero when
-    the only mechanisms of the active network are the sideways slides of discs
-    held on one line (docs/theory.md, "Identities that hold sample by sample"), negative by the number of further
-    mechanisms: a global translation when the pinned disc is itself a chain
-    disc or a rattler, and, on a free boundary, pairs of perimeter discs
-    balanced by the lattice-aligned load with fewer contacts. Positive would mean
-    a self-stress. ``self_stress_free`` is the rank test (rank G_C = N*): dense
+    ``dof_balance = n_active − (n_dof_loaded − n_mechanisms)``, ``n_mechanisms`` the local mechanisms of the
+    loaded particles (:func:`active_structure`: in 2-D the sideways slide of each disc held on one line, the
+    chain and single-contact discs; in 3-D two for a sphere on a straight chain, one for coplanar contacts): zero
+    when those are the only mechanisms of the active network (docs/theory.md, "Identities that hold sample by
+    sample"), negative by the number of further mechanisms (a global translation when the pinned disc is itself
+    a chain disc or a rattler, and, on a free boundary, pairs of perimeter discs balanced by the lattice-aligned
+    load with fewer contacts). Positive would mean a self-stress. ``self_stress_free`` is the rank test (rank G_C = N*): dense
     when ``n_active ≤ RANK_TEST_MAX``, or proved by the nonsingular bordered
     factorisation of the exact solve; None when neither was done.
     """
@@ -43,6 +43,7 @@ class Isostaticity:
     n_dof_loaded: int
     dof_balance: int
     self_stress_free: bool | None
+    n_mechanisms: int = 0
 
 
 @dataclass(frozen=True)
@@ -69,17 +70,38 @@ class Certificate:
 
 
 def active_structure(problem, active: np.ndarray) -> dict:
-    """Per-disc structure of the active network: counts per direction and line discs."""
-    n = problem.sample.n_discs
-    k = problem.contact_dir[active] - 1
-    per_dir = np.zeros((n, 3), dtype=np.int64)
-    np.add.at(per_dir, (problem.contact_i[active], k), 1)
-    np.add.at(per_dir, (problem.contact_j[active], k), 1)
-    total = per_dir.sum(axis=1)
-    ndirs = (per_dir > 0).sum(axis=1)
-    movable = (problem.disc_dof >= 0).any(axis=1)
-    line = movable & (ndirs == 1)
-    return {"per_dir": per_dir, "total": total, "line": line,
+    """Per-particle structure of the active network: contacts per direction (lattice labels), the rank of the
+    active contacts' normals on the particle's free components, and its local mechanisms.
+
+    A loaded particle with f free components whose active normals span r of them (on those components) has
+    f − r local mechanisms: a disc held on one lattice line slides sideways (2-D: one), a sphere on a straight
+    chain in two directions, one held by coplanar contacts out of their plane; a pinned component (the gauge
+    pins) removes the motion along it. ``line``: the particles whose normals span one direction (chains and
+    single contacts)."""
+    n = problem.disc_dof.shape[0]
+    ci, cj = problem.contact_i[active], problem.contact_j[active]
+    K = 0 if problem.direction_force_target is None else problem.direction_force_target.shape[0]
+    per_dir = np.zeros((n, max(K, 1)), dtype=np.int64)
+    if K:
+        k = problem.contact_dir[active] - 1
+        np.add.at(per_dir, (ci, k), 1)
+        np.add.at(per_dir, (cj, k), 1)
+    total = np.bincount(np.concatenate([ci, cj]), minlength=n)
+    free = problem.disc_dof >= 0
+    movable = free.any(axis=1)
+    nrm = problem.normal[active]
+    d = nrm.shape[1]
+    M = np.zeros((n, d, d))
+    outer = nrm[:, :, None] * nrm[:, None, :]
+    np.add.at(M, ci, outer)
+    np.add.at(M, cj, outer)
+    mask = free[:, :, None] & free[:, None, :]  # the normals on the free components only
+    M = np.where(mask, M, 0.0)
+    ev = np.linalg.eigvalsh(M)
+    rank = np.count_nonzero(ev > 1e-9 * np.maximum(ev[:, -1:], 1e-300), axis=1)
+    mechanisms = np.where(movable & (total > 0), free.sum(axis=1) - rank, 0)
+    line = movable & (total > 0) & (rank == 1)
+    return {"per_dir": per_dir, "total": total, "line": line, "rank": rank, "mechanisms": mechanisms,
             "line_dir": np.argmax(per_dir, axis=1), "movable": movable}
 
 
@@ -93,13 +115,14 @@ def isostaticity(problem, active: np.ndarray, self_stress_free: bool | None = No
     rattlers = movable & (total == 0)
     ndof = int((problem.disc_dof[loaded] >= 0).sum()) + problem.n_strain
     n_active = int(active.sum())
-    balance = n_active - (ndof - int(chain.sum()) - int(single.sum()))
+    mechanisms = int(st["mechanisms"].sum())
+    balance = n_active - (ndof - mechanisms)
     free_ss = self_stress_free
     if free_ss is None and 0 < n_active <= RANK_TEST_MAX:
         Gc = problem.G[np.nonzero(active)[0]].toarray()
         free_ss = bool(np.linalg.matrix_rank(Gc) == n_active)
     return Isostaticity(n_active, int(loaded.sum()), int(chain.sum()), int(single.sum()),
-                        int(rattlers.sum()), ndof, int(balance), free_ss)
+                        int(rattlers.sum()), ndof, int(balance), free_ss, mechanisms)
 
 
 def certify(problem, force, U, active, tol: float = CERTIFICATE_TOL,
@@ -133,8 +156,12 @@ def certify(problem, force, U, active, tol: float = CERTIFICATE_TOL,
 
 
 def stress_from_forces(problem, force) -> np.ndarray:
-    """Eq. 3: ``σ = (a/A) Σ f_l n_l⊗n_l`` as (σ11, σ22, σ12)."""
+    """Eq. 3: ``σ = (1/V) Σ f_l |r_l| n_l⊗n_l`` in Voigt order (2-D (σ11, σ22, σ12): on the lattice
+    ``(a/A) Σ f_l n_l⊗n_l``)."""
     n = problem.normal
     f = np.asarray(force, dtype=np.float64)
-    c = problem.sample.spacing / problem.area
-    return c * np.array([f @ (n[:, 0] ** 2), f @ (n[:, 1] ** 2), f @ (n[:, 0] * n[:, 1])])
+    if problem.length is None and n.shape[1] == 2:
+        c = problem.sample.spacing / problem.area
+        return c * np.array([f @ (n[:, 0] ** 2), f @ (n[:, 1] ** 2), f @ (n[:, 0] * n[:, 1])])
+    w = f * (problem.sample.spacing if problem.length is None else problem.length)
+    return (w @ dyads(n)) / problem.area

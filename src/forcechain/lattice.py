@@ -1,6 +1,7 @@
-"""Triangular-lattice samples, disorder draws and δ files (docs/theory.md, "Geometry and disorder").
+"""Lattice samples (the triangular lattice in 2-D, FCC in 3-D), disorder draws and δ files
+(docs/theory.md, "Geometry and disorder", "The FCC model").
 
-A :class:`Sample` is frozen data: disc centres, the disorder δ, and every
+A :class:`Sample` is frozen data: particle centres, the disorder δ, and every
 lattice bond (contact) with its direction. Builders:
 
 * :func:`periodic_cell` — ``NX×NY`` cell (NY even) with wrapping bonds;
@@ -26,10 +27,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .mechanics import DIRECTIONS, SQRT3
+from .mechanics import DIRECTIONS, FCC_DIRECTIONS, SQRT2, SQRT3
 
 # integer lattice offsets (2x/a, row) of the three bond directions n1, n2, n3
 _OFFSETS = np.array([[2, 0], [1, 1], [-1, 1]])
+# integer offsets, in half cube sides, of the six FCC bond directions (FCC_DIRECTIONS = these / √2)
+_FCC_OFFSETS = np.array([[1, 1, 0], [1, -1, 0], [1, 0, 1], [1, 0, -1], [0, 1, 1], [0, 1, -1]])
+# the four sites of the cubic cell, in half cube sides
+_FCC_BASIS = np.array([[0, 0, 0], [0, 1, 1], [1, 0, 1], [1, 1, 0]])
+
+#: Sample kinds whose bonds wrap around a periodic cell.
+PERIODIC_KINDS = ("periodic", "fcc-cell")
 
 
 def _readonly(*arrays):
@@ -39,21 +47,21 @@ def _readonly(*arrays):
 
 @dataclass(frozen=True, eq=False)
 class Sample:
-    """A packing of discs on a triangular lattice (frozen).
+    """A packing of discs on a triangular lattice, or of spheres on an FCC lattice (frozen).
 
     Attributes
     ----------
-    kind : {"periodic", "rectangle", "hexagon"}
-    dims : tuple of int — ``(NX, NY)`` or ``(p,)``.
-    spacing : float — lattice spacing ``a`` (length unit).
-    x : (n, 2) float64 — disc centres in the reference configuration, units of length.
+    kind : {"periodic", "rectangle", "hexagon"} (2-D) or {"fcc-cell", "fcc-block"} (3-D)
+    dims : tuple of int — ``(NX, NY)``, ``(p,)`` or ``(NX, NY, NZ)`` (FCC: cubic cells of side a√2).
+    spacing : float — lattice spacing ``a``, the distance of nearest neighbours (length unit).
+    x : (n, d) float64 — particle centres in the reference configuration, units of length.
     delta : (n,) float64 — relative diameter reductions, diameter ``a(1 − δ)``.
     alpha : float or None — the upper bound of the δ draw (None if δ came from a file).
     seed : int or None — the seed of the δ draw.
     bond_i, bond_j : (N,) int64 — disc pairs of every lattice bond, ``j = i + a n_k``.
-    bond_dir : (N,) int8 — direction k ∈ {1, 2, 3} of each bond.
-    box : (2,) float64 or None — periodic cell lengths ``(NX a, NY a √3/2)``.
-    n_neighbors : (n,) int — lattice neighbours present (6 in the bulk).
+    bond_dir : (N,) int8 — direction k ∈ {1, 2, 3} (FCC: 1 … 6) of each bond, :attr:`directions` row k − 1.
+    box : (d,) float64 or None — periodic cell lengths (``(NX a, NY a √3/2)``; FCC ``(NX, NY, NZ) a√2``).
+    n_neighbors : (n,) int — lattice neighbours present (6 in the bulk; FCC 12).
     spawn_key : tuple of int — the spawn key of the seed's ``SeedSequence`` (empty for a plain
         int seed); δ is reproduced by ``draw_delta(n, alpha, SeedSequence(seed, spawn_key=spawn_key))``.
     """
@@ -81,8 +89,30 @@ class Sample:
         return int(self.bond_i.shape[0])
 
     @property
+    def dimension(self) -> int:
+        """d = 2 (discs on the triangular lattice) or 3 (spheres on the FCC lattice)."""
+        return int(self.x.shape[1])
+
+    @property
+    def directions(self) -> np.ndarray:
+        """(K, d) the unit bond directions n_k (K = 3 in 2-D, 6 in FCC)."""
+        return FCC_DIRECTIONS if self.dimension == 3 else DIRECTIONS
+
+    @property
     def periodic(self) -> bool:
-        return self.kind == "periodic"
+        return self.kind in PERIODIC_KINDS
+
+    @property
+    def n_particles(self) -> int:
+        return int(self.x.shape[0])
+
+    def lattice_volume(self, n_contacts: int) -> float:
+        """The paper's area convention A = N a²/(2√3), N the problem's contacts (docs/theory.md, "Boundary
+        conditions"); in FCC its 3-D form V = N a³/(6√2) (the volume per bond of the full lattice)."""
+        a = self.spacing
+        if self.dimension == 3:
+            return n_contacts * a ** 3 / (6 * SQRT2)
+        return n_contacts * a * a / (2 * SQRT3)
 
     @property
     def center(self) -> np.ndarray:
@@ -91,8 +121,8 @@ class Sample:
 
     @property
     def perimeter(self) -> np.ndarray:
-        """Boolean mask of discs with fewer than six lattice neighbours (the outer ring)."""
-        return self.n_neighbors < 6
+        """Boolean mask of particles with fewer lattice neighbours than in the bulk (6; FCC 12): the outer ring."""
+        return self.n_neighbors < 2 * self.directions.shape[0]
 
     @property
     def diameters(self) -> np.ndarray:
@@ -107,7 +137,7 @@ class Sample:
     def label(self) -> str:
         if self.kind == "hexagon":
             return f"hexagon p={self.dims[0]}"
-        return f"{self.kind} {self.dims[0]}x{self.dims[1]}"
+        return f"{self.kind} {'x'.join(str(v) for v in self.dims)}"
 
     def with_delta(self, delta) -> "Sample":
         """The same geometry with another disorder δ (validated)."""
@@ -282,6 +312,68 @@ def hexagon(p: int, *, alpha=None, seed=None, delta=None, spacing: float = 1.0) 
     return _make("hexagon", (p,), ix2, row, False, spacing, delta, alpha, seed)
 
 
+def _fcc_bonds(X, dims, periodic):
+    """All FCC bonds from integer coordinates X (n, 3) in half cube sides, through a dense grid of them."""
+    n = X.shape[0]
+    shape = tuple(2 * int(v) for v in dims)
+    grid = np.full(shape, -1, dtype=np.int64)
+    grid[X[:, 0], X[:, 1], X[:, 2]] = np.arange(n)
+    I, J, K = [], [], []
+    for k, off in enumerate(_FCC_OFFSETS, start=1):
+        Y = X + off
+        if periodic:
+            Y = Y % np.array(shape)
+            j = grid[Y[:, 0], Y[:, 1], Y[:, 2]]
+        else:
+            ok = np.all((Y >= 0) & (Y < np.array(shape)), axis=1)
+            j = np.full(n, -1, dtype=np.int64)
+            j[ok] = grid[Y[ok, 0], Y[ok, 1], Y[ok, 2]]
+        has = j >= 0
+        I.append(np.nonzero(has)[0])
+        J.append(j[has])
+        K.append(np.full(int(has.sum()), k, dtype=np.int8))
+    bi, bj, bk = np.concatenate(I), np.concatenate(J), np.concatenate(K)
+    neighbors = np.bincount(np.concatenate([bi, bj]), minlength=n)
+    order = np.lexsort((bj, bi, bk))  # grouped by direction, then by sphere, as in 2-D
+    return bi[order], bj[order], bk[order], neighbors
+
+
+def _fcc(kind, nx, ny, nz, periodic, spacing, delta, alpha, seed):
+    nx, ny, nz = (_check_dim(name, v, 2 if periodic else 1) for name, v in (("NX", nx), ("NY", ny), ("NZ", nz)))
+    spacing = float(spacing)
+    if not (np.isfinite(spacing) and spacing > 0):
+        raise InputError(f"spacing = {spacing!r} must be a positive length")
+    cell = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"), axis=-1).reshape(-1, 3)
+    # sphere ((ix·ny + iy)·nz + iz)·4 + b: the cells in that order, the four basis sites within each
+    X = (2 * cell[:, None, :] + _FCC_BASIS[None, :, :]).reshape(-1, 3)
+    n = X.shape[0]
+    d, a, (s, key) = _resolve_delta(n, delta, alpha, seed)
+    side = SQRT2 * spacing  # the cube side a√2
+    x = X * (0.5 * side)
+    bi, bj, bk, nb = _fcc_bonds(X, (nx, ny, nz), periodic)
+    box = np.array([nx, ny, nz], dtype=np.float64) * side if periodic else None
+    for arr in (x, d, bi, bj, bk, nb) + ((box,) if box is not None else ()):
+        arr.setflags(write=False)
+    return Sample(kind, (nx, ny, nz), spacing, x, d, a, s, bi, bj, bk, box, nb, key)
+
+
+def fcc_cell(nx: int, ny: int, nz: int, *, alpha=None, seed=None, delta=None, spacing: float = 1.0) -> Sample:
+    """Periodic FCC cell of ``nx×ny×nz`` cubic cells (side a√2, 4 spheres each): ``n = 4 nx ny nz`` spheres,
+    ``N = 6n`` bonds, each sphere with 12 neighbours (docs/theory.md, "The FCC model").
+
+    Numbering: sphere ``((ix·ny + iy)·nz + iz)·4 + b`` at ``a√2·((ix, iy, iz) + basis_b)``, basis (0,0,0),
+    (0,½,½), (½,0,½), (½,½,0); bond directions (1,1,0), (1,−1,0), (1,0,1), (1,0,−1), (0,1,1), (0,1,−1) over √2,
+    each bond from sphere i to the sphere at ``x_i + a n_k``. δ as in 2-D: ``delta``, or ``alpha`` and ``seed``.
+    """
+    return _fcc("fcc-cell", nx, ny, nz, True, spacing, delta, alpha, seed)
+
+
+def fcc_block(nx: int, ny: int, nz: int, *, alpha=None, seed=None, delta=None, spacing: float = 1.0) -> Sample:
+    """FCC block of ``nx×ny×nz`` cubic cells with no wrapping bonds (numbered as :func:`fcc_cell`); under rigid
+    walls its perimeter spheres (fewer than 12 neighbours) move with the homogeneous strain."""
+    return _fcc("fcc-block", nx, ny, nz, False, spacing, delta, alpha, seed)
+
+
 def build(kind: str, dims, **kw) -> Sample:
     """Build a sample by kind name: ``build("hexagon", (p,), seed=1)``."""
     if kind == "periodic":
@@ -290,7 +382,11 @@ def build(kind: str, dims, **kw) -> Sample:
         return rectangle(*dims, **kw)
     if kind == "hexagon":
         return hexagon(*dims, **kw)
-    raise InputError(f"sample kind {kind!r} is unknown: use periodic, rectangle or hexagon")
+    if kind == "fcc-cell":
+        return fcc_cell(*dims, **kw)
+    if kind == "fcc-block":
+        return fcc_block(*dims, **kw)
+    raise InputError(f"sample kind {kind!r} is unknown: use periodic, rectangle, hexagon, fcc-cell or fcc-block")
 
 
 def parse_size(text: str) -> tuple[int, int]:

@@ -33,7 +33,7 @@ def bond_lines(n_discs: int, bond_i, bond_j, bond_dir, breaks=None) -> np.ndarra
     ----------
     n_discs : number of discs n; bond ends index 0 … n − 1.
     bond_i, bond_j : (N,) int — the two discs of each bond (``j = i + a n_k``).
-    bond_dir : (N,) int — direction k ∈ {1, 2, 3} of each bond.
+    bond_dir : (N,) int — direction k ∈ {1 … K} of each bond (K = 3 on the triangular lattice, 6 in FCC).
     breaks : None or (n,) bool — discs at which lines are cut (e.g. fixed discs).
 
     Returns
@@ -52,8 +52,9 @@ def bond_lines(n_discs: int, bond_i, bond_j, bond_dir, breaks=None) -> np.ndarra
         return np.zeros(0, dtype=np.int64)
     if n < 1 or min(bi.min(), bj.min()) < 0 or max(bi.max(), bj.max()) >= n:
         raise InputError(f"bond ends must be disc indices 0 … {n - 1} (n_discs = {n})")
-    if np.any((bk < 1) | (bk > 3)):
-        raise InputError("bond_dir must hold directions 1, 2 or 3")
+    if np.any(bk < 1):
+        raise InputError("bond_dir must hold directions 1 … K (1, 2, 3 on the triangular lattice, 1 … 6 in FCC)")
+    K = max(int(bk.max()), 3)
     if breaks is None:
         cut = np.zeros(n, dtype=bool)
     else:
@@ -63,9 +64,9 @@ def bond_lines(n_discs: int, bond_i, bond_j, bond_dir, breaks=None) -> np.ndarra
     m = bi.size
     # node of a bond end: (disc, direction) at a disc that joins lines, the bond end itself at a break disc
     k = bk - 1
-    a = np.where(cut[bi], 3 * n + 2 * np.arange(m), 3 * bi + k)
-    b = np.where(cut[bj], 3 * n + 2 * np.arange(m) + 1, 3 * bj + k)
-    size = 3 * n + 2 * m
+    a = np.where(cut[bi], K * n + 2 * np.arange(m), K * bi + k)
+    b = np.where(cut[bj], K * n + 2 * np.arange(m) + 1, K * bj + k)
+    size = K * n + 2 * m
     graph = sp.coo_matrix((np.ones(m), (a, b)), shape=(size, size))
     _, comp = connected_components(graph, directed=False)
     lab = comp[a]

@@ -1,14 +1,18 @@
-"""Assembly of the linear programs P1/P2, vectorised with scipy.sparse.
+"""Assembly of the linear programs P1/P2 on any contact network, vectorised with scipy.sparse.
 
-See docs/theory.md, "Equilibrium as a pair of dual linear programs" and "Boundary conditions".
+See docs/theory.md, "Equilibrium as a pair of dual linear programs", "Boundary conditions" and
+"Any contact network".
 
     P1:  maximise F·U  subject to  G U ≤ h0
     P2:  minimise h0·f subject to  Gᵀ f = F,  f ≥ 0
 
-Row l of G is contact l: ``+n_l`` on disc i's free components, ``−n_l`` on disc
-j's, and ``a(n_x², n_y², 2 n_x n_y)`` on the strain entries (ε11, ε22, ε12)
-when the boundary condition has them. Column order: the free components of
-the discs in disc order (x before y), then ε11, ε22, ε12.
+The input is a contact network in d = 2 or 3: a lattice :class:`~forcechain.lattice.Sample` (the paper's
+triangular lattice, or FCC), whose bonds are the contacts and keep their direction labels, or any
+:class:`~forcechain.packing.Packing` with the candidate contacts of a neighbour search. Row l of G is contact
+l: ``+n_l`` on particle i's free components, ``−n_l`` on particle j's, and ``|r_l| n_l·ε·n_l`` on the strain
+entries when the boundary condition has them (``|r_l| (n_x², n_y², 2 n_x n_y)`` on (ε11, ε22, ε12) in 2-D,
+Voigt order (11, 22, 33, 23, 13, 12) in 3-D; on the lattice |r_l| = a). Column order: the free components of
+the particles in particle order (x before y before z), then the strain components.
 """
 from __future__ import annotations
 
@@ -21,35 +25,43 @@ import scipy.sparse as sp
 
 from .boundary import Periodic, PressureBoundary, RigidWalls, boundary_from_name
 from .errors import CornerStrutWarning, InputError, SmallCellWarning
-from .lattice import Sample
-from .mechanics import DIRECTIONS, SQRT3, check_sustainable
+from .mechanics import (VOIGT, as_stress, check_sustainable, check_sustainable_fcc, n_voigt, strain_coefficients,
+                        voigt_work)
 
 #: Below this many discs per side a periodic cell's optimum is dominated by wrapping lines.
 SMALL_PERIODIC_SIDE = 30
+#: FCC cells below this many cubic cells a side are dominated by wrapping lines too (L = 4: N*/N ≈ 0.03).
+SMALL_FCC_SIDE = 6
 
 
 @dataclass(frozen=True, eq=False)
 class Problem:
-    """The assembled LP pair for one sample, boundary condition and load (frozen).
+    """The assembled LP pair for one network, boundary condition and load (frozen).
 
     Attributes
     ----------
-    sample, bc : the inputs.
-    stress : (3,) imposed (σ11, σ22, σ12), force per length.
+    sample : the input (a lattice Sample or a Packing); bc : the boundary condition.
+    stress : (d(d+1)/2,) imposed stress in Voigt order (2-D (σ11, σ22, σ12), force per length; 3-D
+        (σ11, σ22, σ33, σ23, σ13, σ12), force per area).
     G : (N, m) CSR — relative normal approach ``δu = G U`` (length per length of U).
     h0 : (N,) initial gaps (length).
     F : (m,) generalized external forces (force, or force·length on ε).
-    contact_i, contact_j : (N,) disc pairs; ``n_l`` points from i to j.
-    contact_dir : (N,) int8 in {1, 2, 3}.
-    normal : (N, 2) unit vectors n_l.
-    disc_dof : (n, 2) column of each disc component in U, −1 where fixed or pinned.
-    n_strain : 3 if ε is a degree of freedom, else 0 (ε occupies the last 3 columns).
-    area : A of eq. 3, ``N a²/(2√3)``.
-    direction_force_target : (3,) F_k of eq. 5 for the imposed stress.
-    n_gauge : rigid motions removed by pinning (2 periodic, 0 walls, 3 pressure).
+    contact_i, contact_j : (N,) particle pairs; ``n_l`` points from i to j.
+    contact_dir : (N,) int8 — the lattice direction k ∈ {1 … K} of each contact (K = 3 in 2-D, 6 in FCC), 0 for
+        a network without direction labels.
+    normal : (N, d) unit vectors n_l; length : (N,) branch lengths |r_l| (a on the lattice).
+    disc_dof : (n, d) column of each particle component in U, −1 where fixed or pinned.
+    n_strain : d(d+1)/2 if ε is a degree of freedom, else 0 (ε occupies the last n_strain columns).
+    area : V of F = V σ and of eq. 3 (an area in 2-D, a volume in 3-D): on a lattice the paper's convention
+        ``N a²/(2√3)`` (FCC ``N a³/(6√2)``), N the problem's contacts; for a packing, its box.
+    direction_force_target : (K,) the mean force per direction F_k of the full lattice under the imposed stress
+        (eq. 5 in 2-D), or None without direction labels.
+    n_gauge : rigid motions removed by pinning.
+    force_scale : the typical contact force f_s: max_k |F_k| on a lattice; for a packing, the mean force of the
+        load carried uniformly, ``max(|tr σ|, max |σ_ij|) V / Σ_l |r_l|``.
     """
 
-    sample: Sample
+    sample: object
     bc: object
     stress: np.ndarray
     G: sp.csr_matrix
@@ -62,8 +74,19 @@ class Problem:
     disc_dof: np.ndarray
     n_strain: int
     area: float
-    direction_force_target: np.ndarray
+    direction_force_target: np.ndarray | None
     n_gauge: int
+    length: np.ndarray = None
+    force_scale: float = 1.0
+
+    @property
+    def dimension(self) -> int:
+        return int(self.normal.shape[1])
+
+    @property
+    def volume(self) -> float:
+        """The same as :attr:`area` (its name in 3-D)."""
+        return self.area
 
     @property
     def n_contacts(self) -> int:
@@ -74,9 +97,14 @@ class Problem:
         return int(self.G.shape[1])
 
     @property
-    def force_scale(self) -> float:
-        """Typical contact force: max_k |F_k| (eq. 5)."""
-        return float(np.max(np.abs(self.direction_force_target)))
+    def labelled(self) -> bool:
+        """Whether the contacts carry lattice direction labels (a lattice, or a packing of few normals)."""
+        return self.direction_force_target is not None
+
+    @property
+    def length_scale(self) -> float:
+        """The network's length unit: the lattice spacing a, or a packing's mean branch length."""
+        return float(self.sample.spacing) if self.length is None else float(np.mean(self.length))
 
     @property
     def gap_scale(self) -> float:
@@ -97,119 +125,242 @@ class Problem:
 
     @property
     def direction_counts(self) -> np.ndarray:
-        """|C_k| for k = 1, 2, 3."""
-        return np.bincount(self.contact_dir, minlength=4)[1:]
+        """|C_k| for k = 1 … K (the labelled directions)."""
+        K = 0 if self.direction_force_target is None else self.direction_force_target.shape[0]
+        return np.bincount(self.contact_dir, minlength=K + 1)[1:]
+
+    def strain_tensor(self, strain) -> np.ndarray:
+        """(d, d) the symmetric tensor of a Voigt strain."""
+        d = self.dimension
+        eps = np.zeros((d, d))
+        for k, (i, j) in enumerate(VOIGT[d]):
+            eps[i, j] = eps[j, i] = strain[k]
+        return eps
 
     def displacements(self, U) -> np.ndarray:
-        """(n, 2) disc displacements ``u_i = ũ_i − ε·(x_i − centre)`` from a vector U."""
+        """(n, d) particle displacements ``u_i = ũ_i − ε·(x_i − centre)`` from a vector U."""
         U = np.asarray(U, dtype=np.float64)
-        u = np.zeros((self.sample.n_discs, 2))
+        u = np.zeros(self.disc_dof.shape)
         free = self.disc_dof >= 0
         u[free] = U[self.disc_dof[free]]
         if self.n_strain:
-            e11, e22, e12 = U[-3:]
-            eps = np.array([[e11, e12], [e12, e22]])
+            eps = self.strain_tensor(U[-self.n_strain:])
             u -= (self.sample.x - self.sample.center) @ eps.T
         return u
 
 
-def _gauge_pins(sample: Sample, bc) -> list[tuple[int, int]]:
+@dataclass(frozen=True)
+class _Network:
+    """The contacts of a sample or packing as the assembly reads them (one path for both)."""
+
+    i: np.ndarray
+    j: np.ndarray
+    normal: np.ndarray
+    length: np.ndarray | None   # None on a lattice: |r| = a exactly
+    h0: np.ndarray
+    direction: np.ndarray       # labels 1 … K, 0 without
+    directions: np.ndarray | None
+    wall: np.ndarray            # the particles that are walls under bc="walls"
+
+
+def _network(sample) -> _Network:
+    if hasattr(sample, "bond_i"):  # a lattice Sample: its bonds, normals n_k, |r| = a
+        return _Network(sample.bond_i, sample.bond_j, sample.directions[sample.bond_dir - 1], None, sample.h0,
+                        sample.bond_dir, sample.directions, sample.perimeter)
+    return _Network(sample.contact_i, sample.contact_j, sample.normal, sample.length, sample.h0, sample.direction,
+                    sample.directions, sample.wall)
+
+
+def _gauge_pins(sample, bc) -> list[tuple[int, int]]:
+    d = sample.dimension
     if isinstance(bc, Periodic):
-        return [(0, 0), (0, 1)]
+        return [(0, c) for c in range(d)]
     if isinstance(bc, PressureBoundary):
-        y = sample.x[:, 1]
-        bottom = np.nonzero(np.isclose(y, y.min()))[0]
-        a = int(bottom[np.argmin(sample.x[bottom, 0])])
-        b = int(bottom[np.argmax(sample.x[bottom, 0])])
-        return [(a, 0), (a, 1), (b, 1)]
+        # the rigid motions: disc A (first of the bottom row) in every component, disc B (last of that row) across
+        # the row; in 3-D also a disc C of the bottom layer off that row, pinned along the vertical
+        x = sample.x
+        lowest = np.nonzero(np.isclose(x[:, d - 1], x[:, d - 1].min()))[0]
+        row = lowest[np.isclose(x[lowest, 1], x[lowest, 1].min())] if d == 3 else lowest
+        a = int(row[np.argmin(x[row, 0])])
+        b = int(row[np.argmax(x[row, 0])])
+        if d == 2:
+            return [(a, 0), (a, 1), (b, 1)]
+        off = lowest[~np.isclose(x[lowest, 1], x[a, 1])]
+        c = int(off[np.argmin(x[off, 0])])
+        return [(a, 0), (a, 1), (a, 2), (b, 1), (b, 2), (c, 2)]
     return []
 
 
-def assemble(sample: Sample, bc="periodic", stress=(1.0, 1.0, 0.0)) -> Problem:
-    """Assemble G, h0 and F for ``sample`` under boundary condition ``bc`` and ``stress``.
-
-    Checks eq. 11 first (raises :class:`~forcechain.errors.UnsustainableLoadError`).
-    """
-    bc = boundary_from_name(bc)
-    a = sample.spacing
-    Fk = check_sustainable(stress, a)
-    stress = np.asarray(stress, dtype=np.float64)
+def _check_bc(sample, bc):
+    """The sample kind and the boundary condition fit; the small-cell and corner-strut warnings."""
     if isinstance(bc, Periodic) and not sample.periodic:
         raise InputError(f"bc = 'periodic' needs a periodic cell, not a {sample.kind}: use bc='walls' or bc='pressure'")
     if not isinstance(bc, Periodic) and sample.periodic:
-        raise InputError(f"bc = {bc.name!r} needs a rectangle or a hexagon, not a periodic cell: use bc='periodic'")
-    if isinstance(bc, Periodic) and min(sample.dims) < SMALL_PERIODIC_SIDE:
+        raise InputError(f"bc = {bc.name!r} needs a bounded sample, not a periodic cell: use bc='periodic'")
+    if sample.kind == "packing":
+        if isinstance(bc, PressureBoundary):
+            raise InputError("bc = 'pressure' needs a lattice sample (its boundary loads come from the missing lattice "
+                             "neighbours): use bc='periodic' or bc='walls' for a packing")
+        return
+    if isinstance(bc, Periodic) and sample.dimension == 2 and min(sample.dims) < SMALL_PERIODIC_SIDE:
         warnings.warn(
             f"periodic cell {sample.dims[0]}x{sample.dims[1]} is small: below about {SMALL_PERIODIC_SIDE} discs per side "
             'wrapping lattice lines dominate the optimum (docs/theory.md, "Pitfalls"); do not use it for statistics',
-            SmallCellWarning, stacklevel=2)
+            SmallCellWarning, stacklevel=3)
+    if isinstance(bc, Periodic) and sample.dimension == 3 and min(sample.dims) < SMALL_FCC_SIDE:
+        warnings.warn(
+            f"FCC cell {sample.label} is small: below about {SMALL_FCC_SIDE} cubic cells a side wrapping lattice lines "
+            'dominate the optimum (docs/theory.md, "The FCC model"); do not use it for statistics',
+            SmallCellWarning, stacklevel=3)
     if isinstance(bc, RigidWalls) and sample.kind == "rectangle":
         warnings.warn(
             f"rigid walls on a rectangle ({sample.label}): lines of directions 2 and 3 cut the corners into "
             "struts of a few contacts between two walls, which can carry most of the load with huge forces "
             "and make N*/N collapse; use a hexagon for wall statistics",
-            CornerStrutWarning, stacklevel=2)
-    if np.all(sample.delta == 0):
-        raise InputError("delta is zero on every disc: the problem is degenerate (all gaps closed); use alpha > 0")
+            CornerStrutWarning, stacklevel=3)
 
-    n = sample.n_discs
-    bi, bj, bk = sample.bond_i, sample.bond_j, sample.bond_dir
+
+def _direction_forces(sample, stress):
+    """F_k, the full lattice's mean force per direction under ``stress`` (eq. 5, its 3-D form), after the
+    sustainability check of eq. 11; None for a packing (whose LP says whether it carries the load)."""
+    if sample.kind == "packing":
+        if sample.directions is None:
+            return None
+        # a packing of few normals: the force each direction would carry uniformly, from σ = Σ_k c_k n_k n_k
+        from .mechanics import dyads
+        D = dyads(sample.directions)
+        if D.shape[0] != D.shape[1] or abs(np.linalg.det(D)) < 1e-12:
+            return None
+        if sample.volume is None:
+            return None
+        c = np.linalg.solve(D.T, stress)
+        K = D.shape[0]
+        count = np.maximum(np.bincount(sample.direction, minlength=K + 1)[1:], 1)
+        mean_length = np.bincount(sample.direction, weights=sample.length, minlength=K + 1)[1:] / count
+        return c * sample.volume / (mean_length * count)
+    if sample.dimension == 3:
+        return check_sustainable_fcc(stress, sample.spacing)
+    return check_sustainable(stress, sample.spacing)
+
+
+def _pressure_loads(sample, net, b, disc_dof, dof_free, m):
+    """The free boundary's loads: each perimeter particle receives ``−Σ_missing b_k n_k`` from its missing
+    outside neighbours (docs/theory.md, "Boundary conditions")."""
+    n, K = sample.n_particles, net.directions.shape[0]
+    Fd = np.zeros((n, sample.dimension))
+    has_plus = np.zeros((n, K), dtype=bool)
+    has_minus = np.zeros((n, K), dtype=bool)
+    has_plus[sample.bond_i, sample.bond_dir - 1] = True
+    has_minus[sample.bond_j, sample.bond_dir - 1] = True
+    # missing +n_k neighbour pushes along −n_k, missing −n_k neighbour along +n_k
+    Fd -= (~has_plus * b) @ net.directions
+    Fd += (~has_minus * b) @ net.directions
+    F = np.zeros(m)
+    F[disc_dof[dof_free]] = Fd[dof_free]
+    return F
+
+
+def assemble(sample, bc="periodic", stress=None) -> Problem:
+    """Assemble G, h0 and F for ``sample`` (a lattice Sample or a Packing) under ``bc`` and ``stress``.
+
+    ``stress``: Voigt order, 3 entries in 2-D, 6 in 3-D (default: isotropic, (1, 1, 0) or (1, 1, 1, 0, 0, 0)).
+    On a lattice the sustainability of eq. 11 (its FCC form in 3-D) is checked first (raises
+    :class:`~forcechain.errors.UnsustainableLoadError`).
+    """
+    bc = boundary_from_name(bc)
+    dim = sample.dimension
+    if stress is None:
+        stress = (1.0, 1.0, 0.0) if dim == 2 else (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+    stress = as_stress(stress, dim)
+    _check_bc(sample, bc)
+    Fk = _direction_forces(sample, stress)
+    if sample.kind != "packing" and np.all(sample.delta == 0):
+        raise InputError("delta is zero on every disc: the problem is degenerate (all gaps closed); use alpha > 0")
+    net = _network(sample)
+    n = sample.n_particles
+    bi, bj, bk, nrm, h0, length = net.i, net.j, net.direction, net.normal, net.h0, net.length
     if isinstance(bc, RigidWalls):
-        inner = ~sample.perimeter
+        inner = ~net.wall
         if not inner.any():
-            raise InputError(f"walls need at least one inner disc; {sample.label} has none: use a larger sample")
+            raise InputError(f"walls need at least one inner particle; {sample.label} has none: use a larger sample")
+        if not net.wall.any():
+            raise InputError(f"walls need wall particles; {sample.label} has none: mark them (wall_types= or "
+                             "wall_distance= when reading it)")
         keep = inner[bi] | inner[bj]
-        bi, bj, bk = bi[keep], bj[keep], bk[keep]
+        bi, bj, bk, nrm, h0 = bi[keep], bj[keep], bk[keep], nrm[keep], h0[keep]
+        length = None if length is None else length[keep]
         free = inner
     else:
         free = np.ones(n, dtype=bool)
     N = bi.shape[0]
+    touched = np.bincount(np.concatenate([bi, bj]), minlength=n) > 0
+    lonely = free & ~touched
+    if lonely.any():
+        k = int(np.argmax(lonely))
+        raise InputError(f"particle {k} has no candidate contact ({int(lonely.sum())} such particles): it cannot be "
+                         "held; raise the cutoff, or remove the loose particles")
 
-    # disc degrees of freedom
-    dof_free = np.repeat(free[:, None], 2, axis=1)
-    for d, c in _gauge_pins(sample, bc):
+    # particle degrees of freedom
+    dof_free = np.repeat(free[:, None], dim, axis=1)
+    pins = _gauge_pins(sample, bc)
+    for d, c in pins:
         dof_free[d, c] = False
-    disc_dof = np.full((n, 2), -1, dtype=np.int64)
+    disc_dof = np.full((n, dim), -1, dtype=np.int64)
     disc_dof[dof_free] = np.arange(int(dof_free.sum()))
     m_disc = int(dof_free.sum())
-    n_strain = 3 if bc.has_strain else 0
+    n_strain = n_voigt(dim) if bc.has_strain else 0
     m = m_disc + n_strain
 
-    nrm = DIRECTIONS[bk - 1]
-    h0 = a * 0.5 * (sample.delta[bi] + sample.delta[bj])
+    if length is None:  # on the lattice h0 is a(δ_i + δ_j)/2 and |r| = a
+        a = sample.spacing
+        lengths = np.full(N, a)
+    else:
+        lengths = length
     rows, cols, vals = [], [], []
     lidx = np.arange(N)
     for disc, sign in ((bi, 1.0), (bj, -1.0)):
-        for c in (0, 1):
+        for c in range(dim):
             col = disc_dof[disc, c]
             ok = col >= 0
             rows.append(lidx[ok]); cols.append(col[ok]); vals.append(sign * nrm[ok, c])
-    area = N * a * a / (2 * SQRT3)
+    area = sample.lattice_volume(N) if sample.kind != "packing" else sample.volume
+    if n_strain and area is None:
+        raise InputError(f"bc = {bc.name!r} loads the strain by V σ, and {sample.label} has no box: give its box "
+                         "(box=, or the file's box bounds)")
     F = np.zeros(m)
     if n_strain:
-        strain_coef = a * np.column_stack([nrm[:, 0] ** 2, nrm[:, 1] ** 2, 2 * nrm[:, 0] * nrm[:, 1]])
-        for c in range(3):
-            rows.append(lidx); cols.append(np.full(N, m_disc + c)); vals.append(strain_coef[:, c])
-        F[m_disc:] = area * np.array([stress[0], stress[1], 2 * stress[2]])
+        coef = strain_coefficients(nrm, lengths) if length is not None else _lattice_strain_coefficients(nrm, a)
+        for c in range(n_strain):
+            rows.append(lidx); cols.append(np.full(N, m_disc + c)); vals.append(coef[:, c])
+        F[m_disc:] = area * voigt_work(stress)
     else:
-        counts = np.bincount(bk, minlength=4)[1:].astype(np.float64)
-        b = (N / 3.0) * Fk / counts
-        Fd = np.zeros((n, 2))
-        has_plus = np.zeros((n, 3), dtype=bool)
-        has_minus = np.zeros((n, 3), dtype=bool)
-        has_plus[sample.bond_i, sample.bond_dir - 1] = True
-        has_minus[sample.bond_j, sample.bond_dir - 1] = True
-        # missing +n_k neighbour pushes along −n_k, missing −n_k neighbour along +n_k
-        Fd -= (~has_plus * b) @ DIRECTIONS
-        Fd += (~has_minus * b) @ DIRECTIONS
-        F[disc_dof[dof_free]] = Fd[dof_free]
+        counts = np.bincount(bk, minlength=net.directions.shape[0] + 1)[1:].astype(np.float64)
+        b = (N / float(net.directions.shape[0])) * Fk / counts
+        F = _pressure_loads(sample, net, b, disc_dof, dof_free, m)
     r = np.concatenate(rows); c = np.concatenate(cols); v = np.concatenate(vals)
     G = sp.csr_matrix((v, (r, c)), shape=(N, m))
     G.sum_duplicates()
     # G keeps its exact zeros (n_y of the 0° direction, its strain coefficients): the interior point's normal
     # equations drop them from their pattern, but SuperLU's orderings of the bordered matrix of the exact
-    # solve depend on them. Measured at 112 × 112 under σ11/σ22 = 10, the set of HiGHS (k = 14 503): bordered
-    # LU with MMD_AT_PLUS_A 2.1 s (6.5e6 factor entries) with the zeros stored, 94 s (1.6e7) without
-    for arr in (h0, F, bi, bj, bk, nrm, disc_dof, stress):
+    # solve depend on them (at 112 × 112 under σ11/σ22 = 10: 2.1 s with the zeros stored, 94 s without)
+    fs = float(np.max(np.abs(Fk))) if Fk is not None else _packing_force_scale(stress, area, lengths)
+    for arr in (h0, F, bi, bj, bk, nrm, disc_dof, stress, lengths) + ((Fk,) if Fk is not None else ()):
         arr.setflags(write=False)
-    return Problem(sample, bc, stress, G, h0, F, bi, bj, bk, nrm, disc_dof, n_strain, area, Fk, len(_gauge_pins(sample, bc)))
+    return Problem(sample, bc, stress, G, h0, F, bi, bj, bk, nrm, disc_dof, n_strain, area, Fk, len(pins),
+                   None if length is None else lengths, fs)
+
+
+def _lattice_strain_coefficients(nrm, a):
+    """The lattice's strain columns ``a (n_x², n_y², 2 n_x n_y)`` (3-D: the Voigt six), as the paper writes them."""
+    if nrm.shape[1] == 2:
+        return a * np.column_stack([nrm[:, 0] ** 2, nrm[:, 1] ** 2, 2 * nrm[:, 0] * nrm[:, 1]])
+    return strain_coefficients(nrm, np.full(nrm.shape[0], a))
+
+
+def _packing_force_scale(stress, volume, lengths) -> float:
+    """A packing's typical contact force: the mean force of the load carried uniformly by every contact,
+    ``max(|tr σ|, max |σ_ij|) V / Σ |r_l|`` (from eq. 3's trace, Σ f |r| = V tr σ)."""
+    d = 2 if stress.shape[0] == 3 else 3
+    tr = float(np.sum(stress[:d]))
+    level = max(abs(tr), float(np.max(np.abs(stress))))
+    return level * float(volume) / float(np.sum(lengths))

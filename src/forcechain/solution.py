@@ -7,7 +7,7 @@ import numpy as np
 
 from .certificate import Certificate, stress_from_forces
 from .errors import CertificateError
-from .mechanics import strain_from_lambdas
+from .mechanics import dyads, strain_from_lambdas
 
 #: An contact is active when its force exceeds ACTIVE_RTOL · f_scale (f_scale = max_k |F_k|, eq. 5).
 ACTIVE_RTOL = 1e-9
@@ -64,23 +64,33 @@ class Solution:
 
     @property
     def displacement(self) -> np.ndarray:
-        """(n, 2) disc displacements (length)."""
+        """(n, d) particle displacements (length)."""
         return self.problem.displacements(self.U)
 
     @property
-    def lambdas(self) -> np.ndarray:
-        """(λ1, λ2, λ3): mean of δu_l/a over C_k."""
+    def lambdas(self) -> np.ndarray | None:
+        """(λ_1 … λ_K): the mean of δu_l/a over the contacts of each lattice direction C_k (K = 3 in 2-D, 6 in
+        FCC); None for a network without direction labels."""
         p = self.problem
+        if p.direction_force_target is None:
+            return None
+        K = p.direction_force_target.shape[0]
         du = self.delta_u / p.sample.spacing
         k = p.contact_dir - 1
-        return np.bincount(k, weights=du, minlength=3) / np.bincount(k, minlength=3)
+        return np.bincount(k, weights=du, minlength=K) / np.bincount(k, minlength=K)
 
     @property
     def strain(self) -> np.ndarray:
-        """(ε11, ε22, ε12): the cell/container strain where it is a degree of freedom, else eq. 7."""
-        if self.problem.n_strain:
-            return np.array(self.U[-3:])
-        return strain_from_lambdas(self.lambdas)
+        """The strain in Voigt order (2-D (ε11, ε22, ε12), 3-D (ε11, ε22, ε33, ε23, ε13, ε12)): the cell or
+        container strain where it is a degree of freedom, else eq. 7 (its FCC form in 3-D: λ_k = n_k·ε·n_k over
+        the six directions)."""
+        p = self.problem
+        if p.n_strain:
+            return np.array(self.U[-p.n_strain:])
+        lam = self.lambdas
+        if p.dimension == 2:
+            return strain_from_lambdas(lam)
+        return np.linalg.solve(dyads(p.sample.directions), lam)
 
     @property
     def stress(self) -> np.ndarray:
@@ -88,10 +98,14 @@ class Solution:
         return stress_from_forces(self.problem, self.force)
 
     @property
-    def direction_force(self) -> np.ndarray:
-        """(F1, F2, F3) = (3/N) Σ_{l∈C_k} f_l, so that eq. 4 holds exactly (the mean force per direction when |C_k| = N/3)."""
+    def direction_force(self) -> np.ndarray | None:
+        """(F_1 … F_K) = (K/N) Σ_{l∈C_k} f_l, so that eq. 4 holds exactly (the mean force per direction when
+        |C_k| = N/K); None without direction labels."""
         p = self.problem
-        return 3.0 / p.n_contacts * np.bincount(p.contact_dir - 1, weights=self.force, minlength=3)
+        if p.direction_force_target is None:
+            return None
+        K = p.direction_force_target.shape[0]
+        return float(K) / p.n_contacts * np.bincount(p.contact_dir - 1, weights=self.force, minlength=K)
 
     @property
     def work(self) -> float:
@@ -107,23 +121,39 @@ class Solution:
         return self.n_active / self.problem.n_contacts
 
     @property
-    def active_fraction_by_direction(self) -> np.ndarray:
-        k = self.problem.contact_dir - 1
-        return np.bincount(k, weights=self.active.astype(float), minlength=3) / np.bincount(k, minlength=3)
+    def active_fraction_by_direction(self) -> np.ndarray | None:
+        p = self.problem
+        if p.direction_force_target is None:
+            return None
+        K = p.direction_force_target.shape[0]
+        k = p.contact_dir - 1
+        return np.bincount(k, weights=self.active.astype(float), minlength=K) / np.bincount(k, minlength=K)
+
+    @property
+    def coordination(self) -> float:
+        """z = 2 N*/n*: twice the force-carrying contacts over the particles that carry force."""
+        p = self.problem
+        on = np.bincount(np.concatenate([p.contact_i[self.active], p.contact_j[self.active]]),
+                         minlength=p.disc_dof.shape[0])
+        carrying = int(np.count_nonzero(on))
+        return 2.0 * self.n_active / carrying if carrying else 0.0
 
     def summary(self) -> dict:
         """JSON-ready summary (the keys of ``forcechain solve --json``)."""
         p = self.problem
         s = p.sample
+        listed = lambda v: None if v is None else v.tolist()  # noqa: E731
         return {
-            "sample": s.kind, "dims": list(s.dims), "bc": p.bc.name,
-            "alpha": s.alpha, "seed": s.seed, "seed_spawn_key": list(s.spawn_key),
+            "sample": s.kind, "dims": list(s.dims), "bc": p.bc.name, "dimension": p.dimension,
+            "alpha": getattr(s, "alpha", None), "seed": getattr(s, "seed", None),
+            "seed_spawn_key": list(getattr(s, "spawn_key", ())),
             "n_discs": s.n_discs, "n_contacts": p.n_contacts, "n_active": self.n_active,
             "active_fraction": self.active_fraction,
-            "active_fraction_by_direction": self.active_fraction_by_direction.tolist(),
+            "active_fraction_by_direction": listed(self.active_fraction_by_direction),
+            "coordination": self.coordination,
             "strain": self.strain.tolist(), "stress": self.stress.tolist(),
             "imposed_stress": p.stress.tolist(),
-            "lambda": self.lambdas.tolist(), "direction_force": self.direction_force.tolist(),
+            "lambda": listed(self.lambdas), "direction_force": listed(self.direction_force),
             "work": self.work, "area": p.area,
             "certificate": self.certificate.as_dict(),
             "method": self.method, "status": self.status, "message": self.message,

@@ -67,7 +67,7 @@ def solve_load_sweep(sample, bc, stresses, method: str = "ipm", *, tol: float = 
         prev = None
         prev_Fk = None
         for p in problems:
-            Fk = p.direction_force_target
+            Fk = p.direction_force_target if p.direction_force_target is not None else p.F
             if prev is not None and np.max(np.abs(Fk - prev_Fk)) > sweep.warm_max_change * np.max(np.abs(prev_Fk)):
                 prev = None  # a large load change: a warm start costs more iterations than it saves
             prev_Fk = Fk

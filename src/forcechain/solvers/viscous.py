@@ -241,7 +241,7 @@ def _velocities(problem, op, gap, exponent, cutoff, mu):
     smallest effective gap, so the system is solved in O(1) numbers whatever the gaps; the
     scale ``c = ξ(h_ref)`` comes back in the velocities only.
     """
-    a = problem.sample.spacing
+    a = problem.length_scale
     fs = problem.force_scale
     heff = np.maximum(gap, cutoff)
     href = float(heff.min())

@@ -13,8 +13,14 @@ from ...lines import bond_lines
 __all__ = ["complete_lines", "pick_rows"]
 
 
+def n_directions(problem) -> int:
+    """K, the number of labelled lattice directions of the problem (0 for a network without labels)."""
+    return 0 if problem.direction_force_target is None else int(problem.direction_force_target.shape[0])
+
+
 def complete_lines(problem, idx) -> list[list[np.ndarray]]:
-    """Lattice lines all of whose contacts are in C: per direction d = 1, 2, 3, a list of arrays of positions in ``idx``.
+    """Lattice lines all of whose contacts are in C: per direction k = 1 … K, a list of arrays of positions in
+    ``idx`` (K lists; none for a network without direction labels).
 
     A line is a maximal chain of contacts of one direction joined at movable
     discs: a cycle around a periodic cell, or a segment from a fixed disc (a
@@ -27,8 +33,9 @@ def complete_lines(problem, idx) -> list[list[np.ndarray]]:
     −1/n2) are a self-stress of G_C itself.
     """
     idx = np.asarray(idx, dtype=np.int64)
-    out: list[list[np.ndarray]] = [[], [], []]
-    if idx.size == 0:
+    K = n_directions(problem)
+    out: list[list[np.ndarray]] = [[] for _ in range(K)]
+    if idx.size == 0 or K == 0:
         return out
     n = problem.sample.n_discs
     movable = np.any(problem.disc_dof >= 0, axis=1)
@@ -44,8 +51,8 @@ def complete_lines(problem, idx) -> list[list[np.ndarray]]:
     if pos.size:
         # lines in the order of their least node (disc, direction) among C's contacts, positions ascending
         i, j, d = ci[idx], cj[idx], problem.contact_dir[idx].astype(np.int64) - 1
-        own = 3 * n + np.arange(idx.size)
-        node = np.minimum(np.where(movable[i], 3 * i + d, own), np.where(movable[j], 3 * j + d, own))
+        own = max(K, 3) * n + np.arange(idx.size)
+        node = np.minimum(np.where(movable[i], max(K, 3) * i + d, own), np.where(movable[j], max(K, 3) * j + d, own))
         first = np.full(complete.size, np.iinfo(np.int64).max)
         np.minimum.at(first, lab, node)
         pos = pos[np.argsort(first[lab[pos]], kind="stable")]
@@ -55,7 +62,8 @@ def complete_lines(problem, idx) -> list[list[np.ndarray]]:
 
 
 def pick_rows(problem, idx, attempt: int, lines=None) -> np.ndarray:
-    """Three active contacts J, one per direction, that leave G_d's other rows independent.
+    """n_strain active contacts J (three in 2-D, one per lattice direction; six in FCC) that leave G_d's other rows
+    independent.
 
     In a direction with a complete lattice line (:func:`complete_lines`) J takes
     a contact of that line (its middle at attempt 0, one at random later):
@@ -70,11 +78,14 @@ def pick_rows(problem, idx, attempt: int, lines=None) -> np.ndarray:
     """
     if not problem.n_strain:
         return np.zeros(0, dtype=np.int64)
+    K = n_directions(problem)
+    if K != problem.n_strain:  # no lattice labels (or not one per strain component): by the strain columns
+        return _independent_strain_rows(problem, idx, attempt)
     kd = problem.contact_dir[idx]
     lines = complete_lines(problem, idx) if lines is None else lines
     rng = np.random.default_rng(attempt)
     J = []
-    for d in (1, 2, 3):
+    for d in range(1, K + 1):
         if lines[d - 1]:
             cand = lines[d - 1][0]  # ascending: complete_lines keeps each line's positions in order
             J.append(int(cand[cand.size // 2]) if attempt == 0 else int(rng.choice(cand)))
@@ -83,7 +94,22 @@ def pick_rows(problem, idx, attempt: int, lines=None) -> np.ndarray:
         if cand.size == 0:
             cand = np.setdiff1d(np.arange(idx.size), J)
         if attempt == 0:
-            J.append(int(cand[(cand.size * (2 * d - 1)) // 6]))
+            J.append(int(cand[(cand.size * (2 * d - 1)) // (2 * K)]))
         else:
             J.append(int(rng.choice(np.setdiff1d(cand, J))))
     return np.array(sorted(set(J)), dtype=np.int64)
+
+
+def _independent_strain_rows(problem, idx, attempt: int) -> np.ndarray:
+    """J for a network without lattice labels: the n_strain rows of C whose strain coefficients are the most
+    independent (column-pivoted QR of the strain block, so that the Schur complement on J is well conditioned);
+    at a later attempt, the same among a random half of the rows."""
+    import scipy.linalg as sla
+    ns = problem.n_strain
+    S = problem.G[idx][:, problem.n_dof - ns:].toarray()
+    pool = np.arange(idx.size)
+    if attempt:
+        rng = np.random.default_rng(attempt)
+        pool = np.sort(rng.choice(pool, size=max(ns, pool.size // 2), replace=False))
+    _, _, piv = sla.qr(S[pool].T, mode="economic", pivoting=True)
+    return np.sort(pool[piv[:ns]]).astype(np.int64)

@@ -10,6 +10,7 @@ import numpy as np
 
 from ...solution import ACTIVE_RTOL
 from ..settings import RepairSettings
+from .lines import n_directions
 from .solver import ExactSolver
 
 __all__ = ["repair_rounds", "residual_mechanism", "closing_groups"]
@@ -79,10 +80,12 @@ def closing_groups(problem, active, force, gap, rate, res, chain_max_length: int
     held |= ~has.all(axis=1) | (disc_res != 0.0).any(axis=1)
     is_open = ~active
     single = np.nonzero(is_open & held[ci] & held[cj] & (rate > 0))[0]
-    # chains: from a held tail over a free head, walked along the line (all walkers at once) to a held disc
-    by = np.full((n, 4), -1, dtype=np.int64)
+    # chains: from a held tail over a free head, walked along the line (all walkers at once) to a held disc; a
+    # network without lattice labels has no straight lines to follow
+    K = n_directions(problem)
+    by = np.full((n, K + 1), -1, dtype=np.int64)
     by[ci, cd] = np.arange(problem.n_contacts)
-    start = np.nonzero(is_open & held[ci] & ~held[cj])[0]
+    start = np.nonzero(is_open & held[ci] & ~held[cj])[0] if K else np.zeros(0, dtype=np.int64)
     g_sum, r_sum = gap[start].copy(), rate[start].copy()
     walker, cur = np.arange(start.size), start
     mem_w, mem_c, done = [walker], [cur], np.zeros(start.size, dtype=bool)

@@ -59,9 +59,13 @@ class ScaledProblem:
 
 
 def uniform_forces(problem) -> np.ndarray:
-    """The uniform field f_l = b_k, b_k = (N/3) F_k/|C_k|: exactly ``Gᵀ f = F`` for every BC (docs/theory.md,
-    "Boundary conditions")."""
-    b = (problem.n_contacts / 3.0) * problem.direction_force_target / problem.direction_counts
+    """The uniform field f_l = b_k, b_k = (N/K) F_k/|C_k| over the K lattice directions: exactly ``Gᵀ f = F`` on a
+    lattice, for every BC (docs/theory.md, "Boundary conditions"). A network without direction labels starts
+    from the force scale on every contact (an infeasible start, which the primal–dual iteration corrects)."""
+    if problem.direction_force_target is None:
+        return np.full(problem.n_contacts, problem.force_scale)
+    K = problem.direction_force_target.shape[0]
+    b = (problem.n_contacts / float(K)) * problem.direction_force_target / np.maximum(problem.direction_counts, 1)
     return b[problem.contact_dir - 1]
 
 
