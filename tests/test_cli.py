@@ -34,10 +34,11 @@ def test_solve_json_and_h5(tmp_path):
     assert d["n_active"] == sol.n_active
     np.testing.assert_allclose(d["strain"], sol.strain, rtol=1e-9)
     with h5py.File(out) as h:
-        for name in ("contacts/i", "contacts/j", "contacts/direction", "contacts/force", "contacts/gap",
-                     "contacts/h0", "discs/x", "discs/y", "discs/delta", "discs/u"):
+        for name in ("contacts/i", "contacts/j", "contacts/direction", "contacts/normal", "contacts/force",
+                     "contacts/gap", "contacts/h0", "discs/x", "discs/diameter", "discs/delta", "discs/u"):
             assert name in h, name
-        assert h["discs/u"].shape == (1600, 2)
+        assert h["discs/u"].shape == h["discs/x"].shape == (1600, 2) and h["contacts/normal"].shape == (4800, 2)
+        assert h.attrs["dimension"] == 2
         assert set(np.unique(h["contacts/direction"][()])) == {1, 2, 3}
         np.testing.assert_allclose(h["discs/delta"][()], delta)
         np.testing.assert_allclose(h["contacts/force"][()], sol.force, rtol=1e-8, atol=1e-12)

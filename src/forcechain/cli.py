@@ -23,15 +23,29 @@ EXIT_INPUT = 2
 EXIT_OTHER = 3
 
 
-def _stress(text: str):
+def _stress(text, dimension: int = 2):
+    """The --stress flag: S11,S22,S12 in 2-D, S11,S22,S33,S23,S13,S12 in 3-D (default: isotropic)."""
+    want, names, example = (3, "S11,S22,S12", "1,1,0") if dimension == 2 else (6, "S11,S22,S33,S23,S13,S12",
+                                                                               "1,1,1,0,0,0")
+    if text is None:
+        return [1.0, 1.0, 0.0] if dimension == 2 else [1.0, 1.0, 1.0, 0.0, 0.0, 0.0]
     parts = [p for p in str(text).replace(" ", "").split(",") if p != ""]
+    count = "three" if want == 3 else "six"
     try:
         vals = [float(p) for p in parts]
     except ValueError:
-        raise InputError(f"--stress {text!r} is not three numbers: give S11,S22,S12, e.g. 1,1,0") from None
-    if len(vals) != 3:
-        raise InputError(f"--stress {text!r} has {len(vals)} numbers, not three: give S11,S22,S12, e.g. 1,1,0")
+        raise InputError(f"--stress {text!r} is not {count} numbers: give {names}, e.g. {example}") from None
+    if len(vals) != want:
+        raise InputError(f"--stress {text!r} has {len(vals)} numbers, not {count} (a {dimension}-D sample): give "
+                         f"{names}, e.g. {example}")
     return vals
+
+
+def _numbers(text, flag: str):
+    try:
+        return [float(v) for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        raise InputError(f"{flag} {text!r} is not numbers separated by commas") from None
 
 
 def _options(pairs):
@@ -48,8 +62,15 @@ def _options(pairs):
 
 
 def build_sample_from_args(args):
-    """The Sample named by --size/--hexagon, --alpha, --seed/--delta and --bc."""
-    from .lattice import hexagon, load_delta, parse_size, periodic_cell, rectangle
+    """The sample named by --size/--hexagon/--fcc (a lattice: --alpha, --seed/--delta, --bc) or --packing FILE
+    (--format, --cutoff, --shrink, --wall-types, --wall-distance, --box)."""
+    from .lattice import fcc_block, fcc_cell, hexagon, load_delta, parse_size, periodic_cell, rectangle
+
+    if getattr(args, "packing", None) is not None:
+        return _packing_from_args(args)
+    for flag in ("format", "cutoff", "wall_types", "wall_distance", "box"):
+        if getattr(args, flag, None) is not None:
+            raise InputError(f"--{flag.replace('_', '-')} is for --packing FILE")
 
     if args.delta is not None and args.seed is not None:
         raise InputError("give either --seed or --delta, not both")
@@ -67,6 +88,13 @@ def build_sample_from_args(args):
                 raise InputError(f"--spawn-key {args.spawn_key!r} is not integers separated by commas, e.g. 12,345,6") from None
             seed = np.random.SeedSequence(seed, spawn_key=key)
         kw["seed"] = seed
+    if getattr(args, "fcc", None) is not None:
+        parts = str(args.fcc).lower().split("x")
+        try:
+            nx, ny, nz = (int(v) for v in parts)
+        except ValueError:
+            raise InputError(f"--fcc {args.fcc!r} is not of the form NXxNYxNZ (cubic cells), e.g. 12x12x12") from None
+        return fcc_cell(nx, ny, nz, **kw) if args.bc == "periodic" else fcc_block(nx, ny, nz, **kw)
     if args.hexagon is not None:
         if args.size is not None:
             raise InputError("give either --size or --hexagon, not both")
@@ -77,6 +105,31 @@ def build_sample_from_args(args):
     return periodic_cell(nx, ny, **kw) if args.bc == "periodic" else rectangle(nx, ny, **kw)
 
 
+def _packing_from_args(args):
+    from .packing_io import read_packing
+    for flag in ("size", "hexagon", "fcc", "delta", "seed", "alpha", "spawn_key"):
+        if getattr(args, flag, None) is not None:
+            raise InputError(f"--packing FILE gives the sample: drop --{flag.replace('_', '-')}")
+    if args.bc == "pressure":
+        raise InputError("--bc pressure needs a lattice sample (its boundary loads come from the missing lattice "
+                         "neighbours): use --bc periodic or --bc walls with --packing")
+    kw = {}
+    if args.cutoff is not None:
+        kw["cutoff"] = args.cutoff
+    if args.wall_types is not None:
+        kw["wall_types"] = [t for t in str(args.wall_types).split(",") if t]
+    if args.wall_distance is not None:
+        kw["wall_distance"] = args.wall_distance
+    if args.box is not None:
+        kw["box"] = _numbers(args.box, "--box")
+        kw["periodic"] = args.bc == "periodic"
+    pk = read_packing(args.packing, args.format, shrink=args.shrink, **kw)
+    if pk.shrunk:
+        print(f"forcechain: warning: every diameter shrunk by {pk.shrunk:.6g} ({pk.shrunk / pk.spacing:.3g} mean "
+              "diameters) to remove the overlaps", file=sys.stderr)
+    return pk
+
+
 def cmd_solve(args) -> int:
     from .io import to_json, write_solution
     from .problem import assemble
@@ -85,7 +138,7 @@ def cmd_solve(args) -> int:
     sample = build_sample_from_args(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        problem = assemble(sample, args.bc, _stress(args.stress))
+        problem = assemble(sample, args.bc, _stress(args.stress, sample.dimension))
     for w in caught:
         print(f"forcechain: warning: {w.message}", file=sys.stderr)
     opts = _options(args.option)
@@ -99,8 +152,10 @@ def cmd_solve(args) -> int:
     else:
         c = sol.certificate
         print(f"{sample.label}, bc={args.bc}, stress=({', '.join(f'{v:g}' for v in problem.stress)}): {sol.method} {sol.status} in {sol.solve_seconds:.2f} s")
-        print(f"  discs {sample.n_discs}, contacts {problem.n_contacts}, active {sol.n_active} ({sol.active_fraction:.4f})")
-        print(f"  strain (ε11, ε22, ε12) = ({', '.join(f'{v:.6g}' for v in sol.strain)})")
+        what = "spheres" if problem.dimension == 3 else "discs"
+        comps = "ε11, ε22, ε12" if problem.dimension == 2 else "ε11, ε22, ε33, ε23, ε13, ε12"
+        print(f"  {what} {sample.n_discs}, contacts {problem.n_contacts}, active {sol.n_active} ({sol.active_fraction:.4f})")
+        print(f"  strain ({comps}) = ({', '.join(f'{v:.6g}' for v in sol.strain)})")
         print(f"  stress from eq. 3      = ({', '.join(f'{v:.6g}' for v in sol.stress)})")
         print(f"  certificate: {'ok' if c.ok else 'FAILED'} (worst relative residual {c.worst:.2e}, tol {c.tol:g})")
         if args.out:
@@ -161,12 +216,29 @@ def make_parser() -> argparse.ArgumentParser:
     g = s.add_mutually_exclusive_group()
     g.add_argument("--size", metavar="NXxNY", help="periodic cell (bc periodic) or rectangular block, e.g. 40x40 (default)")
     g.add_argument("--hexagon", metavar="P", type=int, help="hexagon with P discs per edge")
+    g.add_argument("--fcc", metavar="NXxNYxNZ", help="FCC spheres: periodic cell (bc periodic) or block of NX×NY×NZ "
+                                                     "cubic cells, e.g. 12x12x12")
+    g.add_argument("--packing", metavar="FILE", help="any packing from a file (LAMMPS dump, GSD, text/CSV/NumPy)")
     s.add_argument("--alpha", type=float, default=None, help="disorder: δ uniform in [0, alpha] (default 0.01)")
     d = s.add_mutually_exclusive_group()
     d.add_argument("--seed", type=int, default=None, help="seed of the δ draw (default 0)")
     d.add_argument("--delta", metavar="FILE", help="δ from a .npy or text file, one value per disc")
     s.add_argument("--spawn-key", default=None, metavar="W0,W1,...", help="spawn key of the seed's SeedSequence (reproduces a campaign sample: its file's seed_spawn_key)")
-    s.add_argument("--stress", default="1,1,0", metavar="S11,S22,S12", help="imposed stress, compression positive (default 1,1,0)")
+    s.add_argument("--stress", default=None, metavar="S11,S22,S12",
+                   help="imposed stress, compression positive (default isotropic 1,1,0; in 3-D six numbers "
+                        "S11,S22,S33,S23,S13,S12, default 1,1,1,0,0,0)")
+    pk = s.add_argument_group("packing files (--packing FILE)")
+    pk.add_argument("--format", choices=["lammps", "gsd", "text"], default=None, help="file format (default: from "
+                                                                                      "the extension)")
+    pk.add_argument("--cutoff", type=float, default=None, metavar="C", help="candidate contacts: pairs at most C mean "
+                                                                             "diameters from touching (default 0.05)")
+    pk.add_argument("--shrink", action="store_true", help="remove overlaps by the smallest uniform reduction of "
+                                                          "every diameter (reported)")
+    pk.add_argument("--wall-types", default=None, metavar="T1,T2", help="particle types that are walls (bc walls)")
+    pk.add_argument("--wall-distance", type=float, default=None, metavar="D",
+                    help="or: particles within D mean diameters of a box face are walls (bc walls)")
+    pk.add_argument("--box", default=None, metavar="LX,LY[,LZ]", help="the box of a text file (periodic under bc "
+                                                                      "periodic)")
     s.add_argument("--method", default="auto", choices=available_methods(), help="solver (default auto)")
     s.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
     s.add_argument("--option", action="append", metavar="KEY=VALUE", help="solver option, repeatable (e.g. xi=1/h)")

@@ -3,13 +3,14 @@
 ``forcechain export FILE.h5 --vtk OUT.vtp`` and :func:`export_vtk` write one
 PolyData file:
 
-**Points = discs**, in disc order (index i of the sample is point i), at
-``(x, y, 0)`` in the reference configuration (lengths in units of the sample's
-spacing ``a``, as in the solution). Point data:
+**Points = particles**, in particle order (index i of the sample is point i), at
+``(x, y, 0)`` in 2-D and ``(x, y, z)`` in 3-D, in the reference configuration (lengths in units of the
+sample's spacing ``a``, as in the solution). Point data:
 
-* ``diameter`` — ``a(1 − δ_i)`` (length);
-* ``delta`` — δ_i;
-* ``displacement`` — 3 components ``(u_x, u_y, 0)`` (length). Under the
+* ``diameter`` — ``a(1 − δ_i)`` on a lattice, the packing's diameter otherwise (length); ``radius`` — half of
+  it, for ParaView's sphere glyphs scaled by a point array (3-D);
+* ``delta`` — δ_i (0 for a packing);
+* ``displacement`` — 3 components ``(u_x, u_y, u_z)`` (length; u_z = 0 in 2-D). Under the
   ASD displacements scale with α; only the parts the theory makes unique are
   meaningful (rattlers and chain discs slide freely: docs/theory.md,
   "Equilibrium as a pair of dual linear programs");
@@ -23,7 +24,9 @@ spacing ``a``, as in the solution). Point data:
   not included, so perimeter discs show a partial stress. In a periodic cell
   the mean over discs equals eq. 3 exactly (each contact is shared by two
   discs: ``mean σ_i = (a/A) Σ f_l n_l⊗n_l`` with ``A = n a²√3/2``);
-* ``pressure`` — ``(σ_i,11 + σ_i,22)/2`` (force per length), for quick colouring.
+  In 3-D and for packings the same with each contact's ``|r_l|/2`` and the particle's share of the volume
+  (FCC: a³/√2; a packing: its box over n);
+* ``pressure`` — the mean normal stress, ``tr σ_i / d`` (2-D: ``(σ_i,11 + σ_i,22)/2``), for quick colouring.
 
 **Line cells = contacts**, one per contact of the problem, in the problem's
 contact order, joining the centres of discs i and j. Cell data: ``force``
@@ -64,7 +67,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .mechanics import DIRECTIONS
+from .mechanics import VOIGT
 
 PERIODIC_WRAP_MODES = ("skip", "split")
 
@@ -121,7 +124,7 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
     """
     if periodic_wrap not in PERIODIC_WRAP_MODES:
         raise InputError(f"periodic_wrap = {periodic_wrap!r} is unknown: use 'skip' or 'split'")
-    from .analysis.rve import disc_stress
+    from .analysis.rve import disc_stress, particle_stress
     from .io import solution_arrays
 
     d = solution_arrays(h5_path_or_solution, action="export")
@@ -132,29 +135,32 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
     if out_path.suffix.lower() != ".vtp":
         raise InputError(f"output {str(out_path)!r} must end in .vtp (VTK XML PolyData)")
     x, a = np.asarray(d.x, dtype=np.float64), float(d.spacing)
-    n = x.shape[0]
+    n, dim = x.shape
     ci, cj = np.asarray(d.i, dtype=np.int64), np.asarray(d.j, dtype=np.int64)
     cdir = np.asarray(d.direction, dtype=np.int64)
     force = np.asarray(d.force, dtype=np.float64)
+    normal, length = np.asarray(d.normal, dtype=np.float64), np.asarray(d.length, dtype=np.float64)
 
-    # disc (point) data: the Love–Weber stress (σ11, σ22, σ12) of each disc as a 3×3 tensor
-    s3 = disc_stress(n, ci, cj, cdir, force, a)
+    # particle (point) data: the Love–Weber stress of each particle as a 3×3 tensor
+    if dim == 2 and d.kind != "packing":
+        s_v = disc_stress(n, ci, cj, cdir, force, a)
+    else:
+        s_v = particle_stress(n, ci, cj, normal, length, force, _particle_volume(d))
     stress9 = np.zeros((n, 3, 3))
-    stress9[:, 0, 0], stress9[:, 1, 1] = s3[:, 0], s3[:, 1]
-    stress9[:, 0, 1] = stress9[:, 1, 0] = s3[:, 2]
-    sig = stress9[:, :2, :2]
+    for k, (p_, q_) in enumerate(VOIGT[dim]):
+        stress9[:, p_, q_] = stress9[:, q_, p_] = s_v[:, k]
     u3 = np.zeros((n, 3))
-    u3[:, :2] = d.u
+    u3[:, :dim] = d.u
 
     # contacts (cells), wrapping ones skipped or split
-    wrap = np.hypot(*(x[cj] - x[ci]).T) > 1.5 * a
+    wrap = np.linalg.norm(x[cj] - x[ci], axis=1) > 1.5 * length
     plain = np.nonzero(~wrap)[0]
     conn = [np.column_stack([ci[plain], cj[plain]])]
     rows, half = [plain], [np.zeros(plain.size, dtype=np.uint8)]
-    extra = np.zeros((0, 2))
+    extra = np.zeros((0, dim))
     if periodic_wrap == "split" and wrap.any():
         w = np.nonzero(wrap)[0]
-        hv = 0.5 * a * DIRECTIONS[cdir[w] - 1]
+        hv = 0.5 * length[w, None] * normal[w]
         extra = np.concatenate([x[ci[w]] + hv, x[cj[w]] - hv])
         k = np.arange(w.size)
         conn += [np.column_stack([ci[w], n + k]), np.column_stack([n + w.size + k, cj[w]])]
@@ -165,8 +171,8 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
     half = np.concatenate(half)
     n_pts = n + extra.shape[0]
     pts = np.zeros((n_pts, 3))
-    pts[:n, :2] = x
-    pts[n:, :2] = extra
+    pts[:n, :dim] = x
+    pts[n:, :dim] = extra
 
     def pad(arr):  # zero point data on the extra (split) points
         arr = np.asarray(arr)
@@ -175,10 +181,12 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
         return np.concatenate([arr, np.zeros((extra.shape[0],) + arr.shape[1:], dtype=arr.dtype)])
 
     delta = np.asarray(d.delta, dtype=np.float64)
+    diameter = np.asarray(d.diameters, dtype=np.float64)
     fmax = float(force.max(initial=0.0)) or 1.0
+    trace = np.trace(stress9, axis1=1, axis2=2) / dim
     point_data = {
-        "diameter": pad(a * (1.0 - delta)), "delta": pad(delta), "displacement": pad(u3),
-        "stress": pad(stress9.reshape(n, 9)), "pressure": pad(0.5 * (sig[:, 0, 0] + sig[:, 1, 1])),
+        "diameter": pad(diameter), "radius": pad(0.5 * diameter), "delta": pad(delta), "displacement": pad(u3),
+        "stress": pad(stress9.reshape(n, 9)), "pressure": pad(trace),
     }
     cell_data = {
         "force": force[rows], "gap": np.asarray(d.gap, dtype=np.float64)[rows],
@@ -213,3 +221,17 @@ def export_vtk(h5_path_or_solution, out_path, *, periodic_wrap: str = "skip", as
         if tmp.exists():
             tmp.unlink()
     return out_path
+
+
+def _particle_volume(d) -> float:
+    """The volume (area) per particle of the coarse-grained stress: the lattice's Voronoi cell (a²√3/2; FCC
+    a³/√2), a packing's box shared equally, else the mean diameter to the power d."""
+    from .mechanics import SQRT2, SQRT3
+    a, dim = float(d.spacing), d.dimension
+    if d.kind in ("fcc-cell", "fcc-block"):
+        return a ** 3 / SQRT2
+    if d.kind != "packing":
+        return a * a * SQRT3 / 2
+    if d.box is not None:
+        return float(np.prod(d.box)) / d.n_discs
+    return float(np.mean(d.diameters)) ** dim

@@ -2,10 +2,13 @@
 
 Layout (``forcechain solve --out`` and every campaign sample file):
 
-* ``contacts/i``, ``contacts/j`` (N,) int64 — disc pairs, n_l points from i to j;
-  ``contacts/direction`` (N,) int8 in {1,2,3}; ``contacts/force``, ``contacts/gap``,
-  ``contacts/h0`` (N,) float64; ``contacts/active`` (N,) bool.
-* ``discs/x``, ``discs/y``, ``discs/delta`` (n,) float64; ``discs/u`` (n, 2) displacements.
+* ``contacts/i``, ``contacts/j`` (N,) int64 — particle pairs, n_l points from i to j;
+  ``contacts/direction`` (N,) int8 — the lattice direction k (1 … 3 in 2-D, 1 … 6 in FCC; 0 for a packing
+  without labels); ``contacts/normal`` (N, d) the unit normals; ``contacts/force``, ``contacts/gap``,
+  ``contacts/h0`` (N,) float64; ``contacts/active`` (N,) bool; a packing's ``contacts/length`` (N,) |r_l|.
+* ``discs/x`` (n, d) centres, ``discs/diameter`` (n,), ``discs/u`` (n, d) displacements; a lattice's
+  ``discs/delta`` (n,); a packing's ``discs/wall`` (n,) bool. (Files of format version 1 had ``discs/x`` and
+  ``discs/y`` (n,) and no normals; :func:`read_h5` reads them in the current layout.)
 * ``solution/U`` (m,) the generalized displacements (so the file can be re-certified).
 * ``trajectory/<name>`` (steps,) for iterative methods that recorded one.
 * root attributes: every input (sample kind, dims, spacing, alpha, seed, bc,
@@ -30,10 +33,9 @@ import h5py
 import numpy as np
 
 from .errors import InputError
-from .mechanics import SQRT3
 from .provenance import provenance
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def _json_default(o):
@@ -62,15 +64,21 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
             c["i"] = p.contact_i.astype(np.int64)
             c["j"] = p.contact_j.astype(np.int64)
             c["direction"] = p.contact_dir.astype(np.int8)
+            c["normal"] = p.normal
             c["force"] = solution.force
             c["gap"] = solution.gap
             c["h0"] = p.h0
             c["active"] = solution.active
             d = h.create_group("discs")
-            d["x"] = s.x[:, 0]
-            d["y"] = s.x[:, 1]
-            d["delta"] = s.delta
+            d["x"] = s.x
+            d["diameter"] = s.diameters
             d["u"] = solution.displacement
+            packing = s.kind == "packing"
+            if packing:
+                c["length"] = p.length
+                d["wall"] = s.wall
+            else:
+                d["delta"] = s.delta
             h.create_group("solution")["U"] = solution.U
             if solution.trajectory:
                 t = h.create_group("trajectory")
@@ -80,11 +88,20 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
             a["format"] = "forcechain-solution"
             a["format_version"] = FORMAT_VERSION
             a["sample_kind"] = s.kind
+            a["dimension"] = p.dimension
             a["dims"] = np.asarray(s.dims, dtype=np.int64)
             a["spacing"] = s.spacing
-            a["alpha"] = np.nan if s.alpha is None else s.alpha
-            a["seed"] = -1 if s.seed is None else int(s.seed)
-            a["seed_spawn_key"] = np.asarray(s.spawn_key, dtype=np.int64)
+            alpha, seed = getattr(s, "alpha", None), getattr(s, "seed", None)
+            a["alpha"] = np.nan if alpha is None else alpha
+            a["seed"] = -1 if seed is None else int(seed)
+            a["seed_spawn_key"] = np.asarray(getattr(s, "spawn_key", ()), dtype=np.int64)
+            if packing:
+                a["periodic"] = s.periodic
+                a["box"] = np.zeros(0) if s.box is None else s.box
+                a["box_lo"] = s.box_lo
+                a["cutoff"] = s.cutoff
+                a["shrunk"] = s.shrunk
+                a["source"] = s.source
             a["bc"] = p.bc.name
             a["stress"] = p.stress
             a["method"] = solution.method
@@ -123,6 +140,9 @@ def read_h5(path) -> dict:
     for k in ("summary", "certificate"):
         if k in out["attrs"]:
             out[k] = json.loads(out["attrs"][k])
+    discs = out.get("discs", {})
+    if "y" in discs and np.ndim(discs.get("x")) == 1:  # format version 1: x and y apart
+        discs["x"] = np.column_stack([discs["x"], discs.pop("y")])
     return out
 
 
@@ -136,7 +156,7 @@ def is_complete(path) -> bool:
 
 
 def load_solution(path, *, tol: float | None = None):
-    """Rebuild the Sample, Problem and Solution stored in ``path`` and re-certify it."""
+    """Rebuild the sample (a lattice Sample or a Packing), Problem and Solution stored in ``path`` and re-certify it."""
     from .certificate import certify
     from .lattice import build
     from .problem import assemble
@@ -144,13 +164,16 @@ def load_solution(path, *, tol: float | None = None):
 
     d = read_h5(path)
     a = d["attrs"]
-    dims = tuple(int(v) for v in np.atleast_1d(a["dims"]))
-    alpha = float(a["alpha"])
-    seed = int(a["seed"])
-    # the geometry from the lattice builder, then the draw's record (δ came from the file, not from the seed)
-    sample = replace(build(str(a["sample_kind"]), dims, delta=d["discs"]["delta"], spacing=float(a["spacing"])),
-                     alpha=None if np.isnan(alpha) else alpha, seed=None if seed < 0 else seed,
-                     spawn_key=tuple(int(k) for k in np.atleast_1d(a.get("seed_spawn_key", ()))))
+    if str(a["sample_kind"]) == "packing":
+        sample = _stored_packing(d)
+    else:
+        dims = tuple(int(v) for v in np.atleast_1d(a["dims"]))
+        alpha = float(a["alpha"])
+        seed = int(a["seed"])
+        # the geometry from the lattice builder, then the draw's record (δ came from the file, not from the seed)
+        sample = replace(build(str(a["sample_kind"]), dims, delta=d["discs"]["delta"], spacing=float(a["spacing"])),
+                         alpha=None if np.isnan(alpha) else alpha, seed=None if seed < 0 else seed,
+                         spawn_key=tuple(int(k) for k in np.atleast_1d(a.get("seed_spawn_key", ()))))
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -164,18 +187,40 @@ def load_solution(path, *, tol: float | None = None):
                     float(a["solve_seconds"]), int(d["summary"].get("iterations", 0)), str(a["solver_version"]), traj)
 
 
+def _stored_packing(d):
+    """The Packing of a solution file, from its stored arrays (no new neighbour search: the same network)."""
+    from .packing import Packing
+    a, disc, c = d["attrs"], d["discs"], d["contacts"]
+    if "wall" not in disc:
+        raise InputError("a packing's solution file lacks discs/wall: it was not written by this version")
+    box = np.asarray(a["box"], dtype=np.float64)
+    box = None if box.size == 0 else box
+    directions = None
+    labels = np.asarray(c["direction"], dtype=np.int8)
+    if labels.size and labels.max() > 0:
+        K = int(labels.max())
+        directions = np.array([c["normal"][np.argmax(labels == k)] for k in range(1, K + 1)])
+    # a walls problem holds only the contacts touching an inner particle: the file's contacts are the problem's
+    return Packing(np.asarray(disc["x"], dtype=np.float64), np.asarray(disc["diameter"], dtype=np.float64), box,
+                   bool(a["periodic"]), np.asarray(a["box_lo"], dtype=np.float64), np.asarray(disc["wall"], dtype=bool),
+                   np.asarray(c["i"], dtype=np.int64), np.asarray(c["j"], dtype=np.int64),
+                   np.asarray(c["normal"], dtype=np.float64), np.asarray(c["length"], dtype=np.float64),
+                   np.asarray(c["h0"], dtype=np.float64), labels, directions, float(a["cutoff"]), float(a["shrunk"]),
+                   str(a["source"]))
+
+
 # --------------------------------------------------------------------------- one view of a solution
 
 @dataclass(frozen=True, eq=False)
 class SolutionArrays:
     """The plain arrays of a solution, whatever it was handed in as (:func:`solution_arrays`).
 
-    Geometry (always): ``kind`` ("periodic", "rectangle", "hexagon"), ``dims``,
-    ``spacing`` a, ``alpha`` (None when unknown), ``x`` (n, 2) disc centres,
-    ``delta`` (n,), ``box`` (2,) periodic cell lengths or None.
-    Solution (None for a bare Sample): ``bc`` name, imposed ``stress``
-    (σ11, σ22, σ12), per contact ``i``, ``j``, ``direction`` (1, 2, 3), ``force``,
-    ``gap``, ``h0``, ``active`` (bool), and per disc ``u`` (n, 2) displacements.
+    Geometry (always): ``kind`` ("periodic", "rectangle", "hexagon", "fcc-cell", "fcc-block", "packing"),
+    ``dims``, ``spacing`` a (a packing's mean diameter), ``alpha`` (None when unknown), ``x`` (n, d) centres,
+    ``delta`` (n,) (zeros for a packing), ``box`` (d,) periodic cell lengths or None, ``diameters`` (n,).
+    Solution (None for a bare sample): ``bc`` name, imposed ``stress`` (Voigt), per contact ``i``, ``j``,
+    ``direction`` (lattice label, 0 without), ``normal`` (N, d), ``length`` (N,) |r_l|, ``force``, ``gap``,
+    ``h0``, ``active`` (bool), and per particle ``u`` (n, d) displacements.
     Units are those of the solution (lengths in a's units, forces in σ·a).
     """
 
@@ -196,10 +241,17 @@ class SolutionArrays:
     h0: np.ndarray | None = None
     active: np.ndarray | None = None
     u: np.ndarray | None = None
+    diameters: np.ndarray | None = None
+    normal: np.ndarray | None = None
+    length: np.ndarray | None = None
 
     @property
     def n_discs(self) -> int:
         return int(self.x.shape[0])
+
+    @property
+    def dimension(self) -> int:
+        return int(self.x.shape[1])
 
     @property
     def has_contacts(self) -> bool:
@@ -212,39 +264,69 @@ def _f64(v):
 
 
 def solution_arrays(obj, *, action: str = "read") -> SolutionArrays:
-    """The :class:`SolutionArrays` of a Solution, a :func:`read_h5` dict, a path to a solution file or a Sample.
+    """The :class:`SolutionArrays` of a Solution, a :func:`read_h5` dict, a path to a solution file, a lattice
+    Sample or a Packing.
 
     A path is read with :func:`read_h5` (not re-solved, not re-certified). A
-    Sample gives its geometry only (the contact fields are None). ``action``
+    sample gives its geometry only (the contact fields are None). ``action``
     names what the caller does, for the error on any other input
     ("cannot export an object of type int: …").
     """
     from .lattice import Sample
+    from .packing import Packing
     from .solution import Solution
 
     if isinstance(obj, (str, os.PathLike)):
         obj = read_h5(obj)
-    if isinstance(obj, Sample):
-        return SolutionArrays(obj.kind, tuple(obj.dims), float(obj.spacing), obj.alpha, obj.x, obj.delta, obj.box)
+    if isinstance(obj, (Sample, Packing)):
+        return _geometry(obj)
     if isinstance(obj, Solution):
         p, s = obj.problem, obj.problem.sample
-        return SolutionArrays(s.kind, tuple(s.dims), float(s.spacing), s.alpha, s.x, s.delta, s.box, p.bc.name,
-                              _f64(p.stress), p.contact_i, p.contact_j, p.contact_dir, obj.force, obj.gap, p.h0,
-                              np.asarray(obj.active, dtype=bool), obj.displacement)
+        length = p.length if p.length is not None else np.full(p.n_contacts, float(s.spacing))
+        return replace(_geometry(s), bc=p.bc.name, stress=_f64(p.stress), i=p.contact_i, j=p.contact_j,
+                       direction=p.contact_dir, force=obj.force, gap=obj.gap, h0=p.h0,
+                       active=np.asarray(obj.active, dtype=bool), u=obj.displacement, normal=p.normal, length=length)
     if isinstance(obj, dict) and "discs" in obj and "attrs" in obj:
-        d, a, c = obj["discs"], obj["attrs"], obj.get("contacts", {})
-        spacing = float(a.get("spacing", 1.0))
-        kind = str(a.get("sample_kind", ""))
-        dims = tuple(int(v) for v in np.atleast_1d(a.get("dims", ())))
-        alpha = float(a.get("alpha", np.nan))
+        return _stored_arrays(obj)
+    raise InputError(f"cannot {action} an object of type {type(obj).__name__}: give a solution file path, "
+                     "a Solution, the dict of forcechain.io.read_h5 or a sample")
+
+
+def _geometry(s) -> SolutionArrays:
+    alpha = getattr(s, "alpha", None)
+    delta = s.delta if hasattr(s, "delta") else np.zeros(s.n_particles)
+    return SolutionArrays(s.kind, tuple(s.dims), float(s.spacing), alpha, s.x, delta, s.box if s.periodic else None,
+                          diameters=s.diameters)
+
+
+def _stored_arrays(obj) -> SolutionArrays:
+    """The arrays of a :func:`read_h5` dict (format version 1 or 2)."""
+    d, a, c = obj["discs"], obj["attrs"], obj.get("contacts", {})
+    spacing = float(a.get("spacing", 1.0))
+    kind = str(a.get("sample_kind", ""))
+    dims = tuple(int(v) for v in np.atleast_1d(a.get("dims", ())))
+    alpha = float(a.get("alpha", np.nan))
+    x = np.asarray(d["x"], dtype=np.float64)
+    if kind == "packing":
+        box = np.asarray(a.get("box", ()), dtype=np.float64) if bool(a.get("periodic", False)) else None
+        delta = np.zeros(x.shape[0])
+    else:
+        from .mechanics import SQRT2, SQRT3
         box = None
         if kind == "periodic":
-            nx, ny = dims
-            box = np.array([nx, ny * SQRT3 / 2]) * spacing
-        return SolutionArrays(kind, dims, spacing, None if np.isnan(alpha) else alpha,
-                              np.column_stack([d["x"], d["y"]]), np.asarray(d["delta"], dtype=np.float64), box,
-                              None if "bc" not in a else str(a["bc"]), _f64(a.get("stress")),
-                              c.get("i"), c.get("j"), c.get("direction"), c.get("force"), c.get("gap"), c.get("h0"),
-                              None if c.get("active") is None else np.asarray(c["active"], dtype=bool), d.get("u"))
-    raise InputError(f"cannot {action} an object of type {type(obj).__name__}: give a solution file path, "
-                     "a Solution, the dict of forcechain.io.read_h5 or a Sample")
+            box = np.array([dims[0], dims[1] * SQRT3 / 2]) * spacing
+        elif kind == "fcc-cell":
+            box = np.array(dims, dtype=np.float64) * SQRT2 * spacing
+        delta = np.asarray(d["delta"], dtype=np.float64)
+    diameters = np.asarray(d["diameter"], dtype=np.float64) if "diameter" in d else spacing * (1.0 - delta)
+    normal, length = c.get("normal"), c.get("length")
+    if normal is None and c.get("direction") is not None:  # format version 1: the triangular lattice's
+        from .mechanics import DIRECTIONS
+        normal = DIRECTIONS[np.asarray(c["direction"], dtype=np.int64) - 1]
+    if length is None and c.get("i") is not None:
+        length = np.full(np.asarray(c["i"]).shape[0], spacing)
+    return SolutionArrays(kind, dims, spacing, None if np.isnan(alpha) else alpha, x, delta, box,
+                          None if "bc" not in a else str(a["bc"]), _f64(a.get("stress")),
+                          c.get("i"), c.get("j"), c.get("direction"), c.get("force"), c.get("gap"), c.get("h0"),
+                          None if c.get("active") is None else np.asarray(c["active"], dtype=bool), d.get("u"),
+                          diameters, normal, length)

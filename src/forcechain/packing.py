@@ -147,23 +147,30 @@ def find_contacts(x, diameters, box=None, periodic=False, cutoff: float = DEFAUL
     return i[order], j[order], normal[order], length[order], gap[order]
 
 
-def lattice_labels(normal, dimension: int, rtol: float = 1e-9):
-    """Direction labels of a network whose normals take few distinct values (a lattice read as a packing):
-    ``(labels (N,) int8 in 1 … K, directions (K, d))`` when there are at most d(d+1)/2 of them, else
-    ``(zeros, None)``. The labels let the solvers treat its straight lines as the lattice's."""
+def lattice_labels(normal, dimension: int, tol: float = 1e-8):
+    """Direction labels of a network whose normals take few distinct values (a lattice read as a packing, even
+    one stored in single precision): ``(labels (N,) int8 in 1 … K, directions (K, d))`` when every normal is
+    within ``1 − n·n_k ≤ tol`` (an angle of about 1.4e-4 rad) of one of at most d(d+1)/2 directions, else
+    ``(zeros, None)``. The labels let the solvers follow the straight lines of a lattice; a jittered or
+    disordered packing has none."""
     n = np.asarray(normal, dtype=np.float64)
-    if n.shape[0] == 0:
-        return np.zeros(0, dtype=np.int8), None
-    key = np.round(n / rtol).astype(np.int64)
-    uniq, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    if uniq.shape[0] > dimension * (dimension + 1) // 2:
-        return np.zeros(n.shape[0], dtype=np.int8), None
-    order = np.argsort(first)  # label the directions in the order they first appear
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    labels = (rank[inv.ravel()] + 1).astype(np.int8)
-    directions = n[first[order]]
-    return labels, directions
+    N = n.shape[0]
+    none = (np.zeros(N, dtype=np.int8), None)
+    if N == 0:
+        return none
+    labels = np.zeros(N, dtype=np.int8)
+    directions = []
+    for k in range(1, dimension * (dimension + 1) // 2 + 2):
+        left = np.nonzero(labels == 0)[0]
+        if left.size == 0:
+            break
+        if k > dimension * (dimension + 1) // 2:
+            return none
+        ref = n[left[0]]
+        near = left[1.0 - n[left] @ ref <= tol]
+        labels[near] = k
+        directions.append(n[near].mean(axis=0) / np.linalg.norm(n[near].mean(axis=0)))
+    return labels, np.array(directions)
 
 
 def make_packing(x, diameters, *, box=None, periodic=None, box_lo=None, wall=None, cutoff: float = DEFAULT_CUTOFF,

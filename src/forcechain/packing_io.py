@@ -273,7 +273,7 @@ def write_packing(path, obj, format: str | None = None) -> str:
             fh.write(f"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS {flag} {flag} "
                      f"{flag if dim == 3 else 'pp'}\n")
             for k in range(3):
-                fh.write(f"{lo3[k]!r} {lo3[k] + box3[k]!r}\n")
+                fh.write(f"{float(lo3[k])!r} {float(lo3[k] + box3[k])!r}\n")
             fh.write("ITEM: ATOMS id type x y z diameter\n")
             np.savetxt(fh, np.column_stack([np.arange(1, n + 1), types, x3, d]),
                        fmt=["%d", "%d", "%.17g", "%.17g", "%.17g", "%.17g"])

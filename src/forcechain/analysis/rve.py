@@ -59,6 +59,21 @@ def disc_stress(n_discs: int, contact_i, contact_j, contact_dir, force, spacing:
     return out * spacing / (2 * v0)
 
 
+def particle_stress(n_particles: int, contact_i, contact_j, normal, length, force, volume) -> np.ndarray:
+    """(n, d(d+1)/2) coarse-grained stress of every particle in Voigt order, any network in 2-D or 3-D:
+    ``σ_i = (1/V_i) Σ_{l∋i} f_l (|r_l|/2) n_l⊗n_l`` (half of each contact's ``f |r| n⊗n`` to each of its
+    particles), ``volume`` the volume (area) V_i per particle, a number or (n,). On the triangular lattice with
+    V_i = a²√3/2 it is :func:`disc_stress`."""
+    from ..mechanics import dyads
+    ci, cj = np.asarray(contact_i), np.asarray(contact_j)
+    t = dyads(normal) * (np.asarray(force, dtype=np.float64) * 0.5 * np.asarray(length, dtype=np.float64))[:, None]
+    out = np.zeros((int(n_particles), t.shape[1]))
+    for c in range(t.shape[1]):
+        out[:, c] = (np.bincount(ci, weights=t[:, c], minlength=n_particles)
+                     + np.bincount(cj, weights=t[:, c], minlength=n_particles))
+    return out / np.asarray(volume, dtype=np.float64).reshape(-1, 1)
+
+
 @dataclass(frozen=True)
 class Profile:
     """A binned profile: centres, mean, standard error of the mean, count per bin (+ sums for merging)."""
