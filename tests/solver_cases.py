@@ -30,7 +30,7 @@ def agree(a, b):
     np.testing.assert_allclose(b.force, a.force, rtol=1e-8, atol=1e-10 * p.force_scale)
     np.testing.assert_allclose(b.work, a.work, rtol=1e-10)
     if p.n_strain:
-        np.testing.assert_allclose(p.F[-3:] @ b.strain, p.F[-3:] @ a.strain, rtol=1e-10)
+        np.testing.assert_allclose(p.F[-p.n_strain:] @ b.strain, p.F[-p.n_strain:] @ a.strain, rtol=1e-10)
         if not np.allclose(b.strain, a.strain, rtol=1e-8, atol=1e-12):
             assert not _strain_is_unique(a), "the strain is unique but the two solvers disagree"
 

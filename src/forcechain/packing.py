@@ -120,7 +120,7 @@ def find_contacts(x, diameters, box=None, periodic=False, cutoff: float = DEFAUL
     reach = float(d.max() + cutoff * d.mean())
     if periodic:
         if np.any(reach >= 0.5 * np.asarray(box)):
-            raise InputError(f"box {tuple(np.round(box, 6))} is shorter than twice the contact reach {reach:.4g}: "
+            raise InputError(f"box {np.round(np.asarray(box, dtype=float), 6).tolist()} is shorter than twice the contact reach {reach:.4g}: "
                              "a particle would touch its own image; give a larger periodic box")
         tree = cKDTree(x, boxsize=np.asarray(box, dtype=np.float64))
     else:

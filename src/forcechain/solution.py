@@ -7,7 +7,7 @@ import numpy as np
 
 from .certificate import Certificate, stress_from_forces
 from .errors import CertificateError
-from .mechanics import dyads, strain_from_lambdas
+from .mechanics import strain_coefficients, strain_from_lambdas
 
 #: An contact is active when its force exceeds ACTIVE_RTOL · f_scale (f_scale = max_k |F_k|, eq. 5).
 ACTIVE_RTOL = 1e-9
@@ -90,7 +90,8 @@ class Solution:
         lam = self.lambdas
         if p.dimension == 2:
             return strain_from_lambdas(lam)
-        return np.linalg.solve(dyads(p.sample.directions), lam)
+        dirs = p.sample.directions  # λ_k = n_k·ε·n_k: the off-diagonal terms counted twice
+        return np.linalg.solve(strain_coefficients(dirs, np.ones(dirs.shape[0])), lam)
 
     @property
     def stress(self) -> np.ndarray:

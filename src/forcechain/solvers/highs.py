@@ -17,7 +17,7 @@ import highspy
 import numpy as np
 
 from ..certificate import CERTIFICATE_TOL, certify
-from ..errors import InputError
+from ..errors import InputError, UnsustainableLoadError
 from ..solution import ACTIVE_RTOL, Solution
 from .exact import ExactSolver
 from .finish import finish
@@ -91,6 +91,11 @@ def solve_highs(problem, *, algorithm: str = "simplex", tol: float = CERTIFICATE
     sol = h.getSolution()
     f_lp = np.asarray(sol.col_value, dtype=np.float64) * fs
     U_lp = np.asarray(sol.row_dual, dtype=np.float64) * hs
+    if status == highspy.HighsModelStatus.kInfeasible:
+        raise UnsustainableLoadError(
+            f"the network of {problem.sample.label} cannot carry the stress {tuple(float(v) for v in problem.stress)}: "
+            "P2 is infeasible (no contact forces balance it; its contacts do not span the load's directions): raise "
+            "the cutoff, or check that the packing is jammed and percolates")
     if status != highspy.HighsModelStatus.kOptimal or f_lp.shape[0] != N:
         f_lp = np.zeros(N) if f_lp.shape[0] != N else f_lp
         U_lp = np.zeros(m) if U_lp.shape[0] != m else U_lp
