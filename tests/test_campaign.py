@@ -481,3 +481,42 @@ def test_unreachable_scheduler_is_one_line(spec_file, tmp_path, monkeypatch):
         run_campaign(spec_file, tmp_path / "store", scheduler=f"tcp://127.0.0.1:{port}", progress=False)
     with pytest.raises(InputError, match="not both"):
         run_campaign(spec_file, tmp_path / "store", scheduler=f"tcp://127.0.0.1:{port}", workers=1)
+
+
+def test_fcc_and_packing_files_join_a_campaign_with_the_stresses_of_their_dimension(tmp_path):
+    """fcc sizes pair with every BC (a cell with periodic, a block otherwise) and with six-number stresses; a
+    packing file (relative to the campaign file) is one task per BC its box allows, with the stresses of its
+    dimension; the canonical form keeps both; a task of each kind solves."""
+    from forcechain.packing_io import write_packing
+    write_packing(tmp_path / "run.dump", fc.periodic_cell(30, 34, seed=2))
+    spec_path = tmp_path / "c.toml"
+    spec_path.write_text('name = "3d"\nseed = 1\nsamples = 2\nbc = ["periodic", "walls"]\nfcc = ["4x4x4"]\n'
+                         'packing = ["run.dump"]\nstress = [[1, 1, 0], [1, 1, 1, 0, 0, 0]]\n'
+                         '[packing_options]\ncutoff = 0.04\n')
+    spec = load_spec(spec_path)
+    keys = [t.key for t in expand_tasks(spec)]
+    assert keys == ["fcc-cell-4x4x4/periodic/1,1,1,0,0,0/s0000", "fcc-cell-4x4x4/periodic/1,1,1,0,0,0/s0001",
+                    "fcc-block-4x4x4/walls/1,1,1,0,0,0/s0000", "fcc-block-4x4x4/walls/1,1,1,0,0,0/s0001",
+                    keys[4]] and keys[4].startswith("packing-run-") and keys[4].endswith("/periodic/1,1,0/s0000")
+    assert spec.n_tasks == 5
+    canon = tmp_path / "canon.toml"
+    canon.write_text(spec.to_toml())
+    assert load_spec(canon) == spec and "[packing_options]" in canon.read_text()
+    for task in (expand_tasks(spec)[0], expand_tasks(spec)[4]):
+        out = run_task(task)
+        assert out["ok"], out.get("message")
+        assert out["row"]["dimension"] == (3 if task.kind.startswith("fcc") else 2)
+    row = run_task(expand_tasks(spec)[0])["row"]
+    assert {"s33", "eps33", "af6", "lambda6", "F6"} <= set(row) and row["nz"] == 4
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"fcc": ["4x4"]}, r'fcc\[0\]: "4x4" is not of the form "NXxNYxNZ"'),
+    ({"fcc": ["4x4x4"], "stress": [[1, 1, 0]]}, "fcc samples need a stress of six numbers"),
+    ({"fcc": ["4x4x4"], "stress": [[1, 1, 0], [1, 1, 1, 1, 0, 0]]}, r"stress\[1\]: .*cannot be carried: c_6"),
+    ({"packing": ["nowhere.dump"]}, r'packing\[0\]: "nowhere.dump": no such file'),
+    ({"packing_options": {"cut": 0.1}}, r"packing_options.cut: unknown \(did you mean 'cutoff'\?\)"),
+])
+def test_bad_3d_and_packing_spec_values_are_refused(change, match):
+    with pytest.raises(InputError, match=match):
+        load_spec({**SPEC, **change})

@@ -19,6 +19,7 @@ Walls (for ``bc="walls"``): particles of the LAMMPS/GSD types ``wall_types``, or
 """
 from __future__ import annotations
 
+import functools
 import io
 import os
 
@@ -27,7 +28,7 @@ import numpy as np
 from .errors import InputError
 from .packing import DEFAULT_CUTOFF, Packing, make_packing
 
-__all__ = ["read_packing", "write_packing", "FORMATS"]
+__all__ = ["read_packing", "write_packing", "probe", "FORMATS"]
 
 FORMATS = ("lammps", "gsd", "text")
 _EXTENSIONS = {".dump": "lammps", ".lammpstrj": "lammps", ".lammps": "lammps", ".gsd": "gsd", ".txt": "text",
@@ -45,6 +46,21 @@ def _format_of(path, fmt):
     except KeyError:
         raise InputError(f"the format of {str(path)!r} is not known from its extension {ext!r}: give format= "
                          f"({', '.join(FORMATS)})") from None
+
+
+@functools.lru_cache(maxsize=256)
+def probe(path, format: str | None = None) -> tuple[int, bool]:
+    """(dimension, periodic) of a packing file, without its contact search (campaigns pair each file with the
+    stresses of its dimension and the boundary conditions its box allows; a text file's box is given apart, so
+    it counts as not periodic here). Cached by path."""
+    path = os.fspath(path)
+    fmt = _format_of(path, format)
+    if fmt == "lammps":
+        out = _read_lammps(path, -1)
+        return out[0].shape[1], bool(out[5])
+    if fmt == "gsd":
+        return _read_gsd(path, -1)[0].shape[1], True
+    return _read_text(path)[0].shape[1], False
 
 
 def read_packing(path, format: str | None = None, *, cutoff: float = DEFAULT_CUTOFF, shrink: bool = False,

@@ -11,7 +11,10 @@ combination* of its lists::
     periodic = ["40x40"]            # periodic cells "NXxNY" (NY even), only with bc periodic
     rectangle = ["30x30"]           # rectangular blocks "NXxNY", with walls and pressure
     hexagon = [10, 20, 40]          # hexagons with p discs per edge, with walls and pressure
-    stress = [[1, 1, 0], [1, 0.5, 0]]   # required: imposed (σ11, σ22, σ12), compression positive
+    fcc = ["8x8x8"]                 # FCC spheres, NXxNYxNZ cubic cells: a cell with periodic, a block otherwise
+    packing = ["run.dump"]          # packing files (LAMMPS, GSD, text; relative to this file), periodic or walls
+    stress = [[1, 1, 0], [1, 0.5, 0]]   # required: imposed (σ11, σ22, σ12), compression positive; six numbers
+                                        # (σ11, σ22, σ33, σ23, σ13, σ12) for 3-D samples
     method = "auto"                 # solver (forcechain.available_methods()); default auto
     tol = 1e-8                      # certificate tolerance; default 1e-8
     save_solutions = true           # keep the full HDF5 solution of each sample; default true
@@ -20,9 +23,12 @@ combination* of its lists::
     # e.g. xi = "1/h" for method = "viscous", max_iter = 120 for "ipm"
     [options.exact]                 # a nested settings object (ExactSettings, RepairSettings, PardisoSettings)
     # e.g. update_min_contacts = 0
+    [packing_options]               # optional: read_packing's cutoff, shrink, wall_types, wall_distance
 
 Periodic cells pair with ``bc = "periodic"`` only; rectangles and hexagons with
-``walls`` and ``pressure`` only. A list that no boundary condition can use, or
+``walls`` and ``pressure`` only; FCC sizes with all three (a periodic cell, else a block); packing files with
+``periodic`` and ``walls``, one task per file (a packing has no δ to draw: ``samples`` does not apply to it).
+Each geometry pairs with the stresses of its dimension. A list that no boundary condition can use, or
 a boundary condition that no sample can take, is refused (it is nearly always
 a typo), as are unknown keys, repeated entries and loads outside the cone of
 eq. 11. Every error is one line that names the file, the key path and the
@@ -45,16 +51,19 @@ from pathlib import Path
 
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError, MarginalLoadWarning, SmallCellWarning, UnsustainableLoadError
-from ..mechanics import check_sustainable
+from ..mechanics import check_sustainable, check_sustainable_fcc
 
 #: Boundary conditions and the sample kinds each one takes.
-BC_KINDS = {"periodic": ("periodic",), "walls": ("rectangle", "hexagon"), "pressure": ("rectangle", "hexagon")}
+BC_KINDS = {"periodic": ("periodic", "fcc-cell", "packing"), "walls": ("rectangle", "hexagon", "fcc-block", "packing"),
+            "pressure": ("rectangle", "hexagon", "fcc-block")}
 #: Keys of a campaign file, in canonical order.
-KEYS = ("name", "description", "seed", "samples", "alpha", "bc", "periodic", "rectangle", "hexagon",
-        "stress", "method", "tol", "save_solutions", "options")
+KEYS = ("name", "description", "seed", "samples", "alpha", "bc", "periodic", "rectangle", "hexagon", "fcc",
+        "packing", "stress", "method", "tol", "save_solutions", "options", "packing_options")
+#: The keyword arguments of :func:`forcechain.packing_io.read_packing` a campaign may set.
+PACKING_OPTIONS = ("cutoff", "shrink", "wall_types", "wall_distance", "format", "box", "periodic")
 REQUIRED = ("name", "seed", "samples", "bc", "stress")
 #: Fields that define what a task key computes: a store extended with --extend must agree on them.
-RESULT_FIELDS = ("seed", "alpha", "method", "tol", "options")
+RESULT_FIELDS = ("seed", "alpha", "method", "tol", "options", "packing_options")
 SEED_MAX = 2 ** 63
 DEFAULT_ALPHA = 0.01
 #: Below this many discs per side a periodic cell is flagged (problem.SMALL_PERIODIC_SIDE).
@@ -74,7 +83,8 @@ class CampaignSpec:
     bc : tuple of str — boundary conditions.
     periodic, rectangle : tuple of (NX, NY).
     hexagon : tuple of int — discs per edge p.
-    stress : tuple of (σ11, σ22, σ12) floats, force per length.
+    fcc : tuple of (NX, NY, NZ) — FCC cubic cells; packing : tuple of str — packing files (absolute paths).
+    stress : tuple of stresses in Voigt order: (σ11, σ22, σ12) for 2-D samples, six numbers for 3-D ones.
     method : str; tol : float — passed to :func:`forcechain.solve`.
     options : tuple of (key, value) — extra solver keywords, sorted by key.
     save_solutions : bool — keep each sample's full HDF5 solution (else only its summary row).
@@ -90,6 +100,9 @@ class CampaignSpec:
     periodic: tuple = ()
     rectangle: tuple = ()
     hexagon: tuple = ()
+    fcc: tuple = ()
+    packing: tuple = ()
+    packing_options: tuple = ()
     method: str = "auto"
     tol: float = CERTIFICATE_TOL
     options: tuple = ()
@@ -105,7 +118,9 @@ class CampaignSpec:
             "alpha": self.alpha, "bc": list(self.bc),
             "periodic": [f"{a}x{b}" for a, b in self.periodic],
             "rectangle": [f"{a}x{b}" for a, b in self.rectangle],
-            "hexagon": list(self.hexagon), "stress": [list(s) for s in self.stress],
+            "hexagon": list(self.hexagon), "fcc": ["x".join(str(v) for v in d) for d in self.fcc],
+            "packing": list(self.packing), "packing_options": dict(self.packing_options),
+            "stress": [list(s) for s in self.stress],
             "method": self.method, "tol": self.tol, "save_solutions": self.save_solutions,
             "options": options_dict(self.options),
         }
@@ -114,6 +129,7 @@ class CampaignSpec:
         """Canonical TOML text (the store's ``campaign.toml``)."""
         d = self.to_dict()
         opts = d.pop("options")
+        popts = d.pop("packing_options")
         lines = ["# forcechain campaign, canonical form (written by forcechain; edit the original file instead)"]
         lines += [f"{k} = {_toml_value(d[k])}" for k in KEYS if k in d]
         flat = {k: v for k, v in opts.items() if not isinstance(v, dict)}
@@ -122,6 +138,8 @@ class CampaignSpec:
         for k, sub in opts.items():
             if isinstance(sub, dict):
                 lines += ["", f"[options.{k}]"] + [f"{json.dumps(k2)} = {_toml_value(v)}" for k2, v in sub.items()]
+        if popts:
+            lines += ["", "[packing_options]"] + [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in popts.items()]
         return "\n".join(lines) + "\n"
 
     def same_results_as(self, other: "CampaignSpec") -> list[str]:
@@ -137,14 +155,18 @@ class CampaignSpec:
     @property
     def points(self) -> list[tuple[str, tuple, str, tuple]]:
         """Every valid (kind, dims, bc, stress), in file order: geometries, then bc, then stress."""
-        geoms = ([("periodic", d) for d in self.periodic] + [("rectangle", d) for d in self.rectangle]
-                 + [("hexagon", (p,)) for p in self.hexagon])
-        return [(kind, dims, bc, s) for kind, dims in geoms for bc in self.bc if kind in BC_KINDS[bc]
-                for s in self.stress]
+        geoms = ([("periodic", d, 2) for d in self.periodic] + [("rectangle", d, 2) for d in self.rectangle]
+                 + [("hexagon", (p,), 2) for p in self.hexagon]
+                 + [(k, d, 3) for d in self.fcc for k in ("fcc-cell", "fcc-block")]
+                 + [("packing", (path,), _packing_dimension(path, dict(self.packing_options).get("format")))
+                    for path in self.packing])
+        return [(kind, dims, bc, s) for kind, dims, dim in geoms for bc in self.bc if kind in BC_KINDS[bc]
+                and (kind != "packing" or _packing_periodic(dims[0], self.packing_options) == (bc == "periodic"))
+                for s in self.stress if len(s) == 3 * (dim - 1)]
 
     @property
     def n_tasks(self) -> int:
-        return len(self.points) * self.samples
+        return sum(1 if kind == "packing" else self.samples for kind, *_ in self.points)
 
 
 # ---------------------------------------------------------------------- loading
@@ -213,6 +235,35 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
     hexagon = tuple(hexagon)
     _no_repeats(hexagon, "hexagon", err)
 
+    fcc = []
+    for i, v in enumerate(_list(d.get("fcc", []), "fcc", err, example='["8x8x8"]')):
+        m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*[xX×]\s*(\d+)\s*", v) if isinstance(v, str) else None
+        if not m:
+            raise err(f"fcc[{i}]", f'{_show(v)} is not of the form "NXxNYxNZ" (cubic cells), e.g. "8x8x8"')
+        fcc.append(tuple(int(g) for g in m.groups()))
+    fcc = tuple(fcc)
+    _no_repeats(fcc, "fcc", err)
+    base = Path(src).parent if src and Path(src).suffix == ".toml" else Path.cwd()
+    packing = []
+    for i, v in enumerate(_list(d.get("packing", []), "packing", err, example='["run.dump"]')):
+        if not isinstance(v, str) or not v.strip():
+            raise err(f"packing[{i}]", f"{_show(v)} is not a file path")
+        path = Path(v) if Path(v).is_absolute() else base / v
+        if not path.is_file():
+            raise err(f"packing[{i}]", f"{_show(v)}: no such file (relative paths are from the campaign file's folder)")
+        packing.append(os.fspath(path.resolve()))
+    packing = tuple(packing)
+    _no_repeats(packing, "packing", err)
+    popts = d.get("packing_options", {})
+    if not isinstance(popts, dict):
+        raise err("packing_options", f"{_show(popts)} is not a table: give [packing_options] with key = value lines")
+    for k, v in popts.items():
+        if k not in PACKING_OPTIONS:
+            raise err(f"packing_options.{k}", f"unknown{_close(k, PACKING_OPTIONS)}: use {', '.join(PACKING_OPTIONS)}")
+        if k not in ("wall_types", "box"):
+            _scalar_option(v, f"packing_options.{k}", err)
+    popts = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in popts.items()))
+
     for i, (nx, ny) in enumerate(periodic):
         if ny % 2:
             raise err(f"periodic[{i}]", f'"{nx}x{ny}": a periodic cell needs an even NY so that the row offsets '
@@ -223,29 +274,36 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
                 raise err(f"rectangle[{i}]", f'"{nx}x{ny}" has no inner disc, which walls need: use at least 3x3')
 
     # every list must be usable and every bc must have samples
-    has_block = bool(rectangle or hexagon)
+    has_block = bool(rectangle or hexagon or fcc)
     if periodic and "periodic" not in bc:
         raise err("periodic", 'periodic cells are only solved with bc "periodic": add it to bc or drop periodic')
     for key, vals in (("rectangle", rectangle), ("hexagon", hexagon)):
         if vals and not ({"walls", "pressure"} & set(bc)):
             raise err(key, f'{key}s are solved with bc "walls" or "pressure": add one to bc or drop {key}')
-    if "periodic" in bc and not periodic:
+    if packing and not ({"periodic", "walls"} & set(bc)):
+        raise err("packing", 'packing files are solved with bc "periodic" or "walls": add one to bc or drop packing')
+    if "periodic" in bc and not (periodic or fcc or packing):
         raise err("bc", '"periodic" needs periodic cells: add e.g. periodic = ["40x40"]')
     for b in ("walls", "pressure"):
-        if b in bc and not has_block:
+        if b in bc and not (has_block or (b == "walls" and packing)):
             raise err("bc", f'"{b}" needs rectangles or hexagons: add e.g. hexagon = [10] or rectangle = ["30x30"]')
 
     stress = []
     for i, v in enumerate(_list(d["stress"], "stress", err, example="[[1, 1, 0]]")):
         key = f"stress[{i}]"
-        if not isinstance(v, (list, tuple)) or len(v) != 3:
-            raise err(key, f"{_show(v)} is not three numbers: give [σ11, σ22, σ12], e.g. [1, 1, 0]")
+        if not isinstance(v, (list, tuple)) or len(v) not in (3, 6):
+            raise err(key, f"{_show(v)} is not three numbers: give [σ11, σ22, σ12], e.g. [1, 1, 0] (six numbers "
+                           "[σ11, σ22, σ33, σ23, σ13, σ12] for 3-D samples)")
         s = tuple(_number(x, f"{key}[{j}]", err) for j, x in enumerate(v))
         s = tuple(0.0 if x == 0 else x for x in s)  # no −0.0 in keys
+        lattice = (periodic or rectangle or hexagon) if len(s) == 3 else fcc
+        if not lattice:  # a packing's own LP says whether it carries the load
+            stress.append(s)
+            continue
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", MarginalLoadWarning)
-                check_sustainable(s)
+                check_sustainable(s) if len(s) == 3 else check_sustainable_fcc(s)
         except UnsustainableLoadError as exc:
             raise err(key, f"{_show(v)} {_strip_stress(str(exc))}") from None
         except MarginalLoadWarning as w:
@@ -287,9 +345,35 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
                           'lattice lines dominate the optimum (docs/theory.md, "Pitfalls"); do not use it for statistics',
                           SmallCellWarning, stacklevel=3)
 
-    return CampaignSpec(name=name, seed=seed, samples=samples, bc=bc, stress=stress, alpha=alpha,
-                        periodic=periodic, rectangle=rectangle, hexagon=hexagon, method=method, tol=tol,
-                        options=options, save_solutions=save, description=description, source=src)
+    dims_given = {len(x) for x in stress}
+    for key, vals, want in (("periodic", periodic, 3), ("rectangle", rectangle, 3), ("hexagon", hexagon, 3),
+                            ("fcc", fcc, 6)):
+        if vals and want not in dims_given:
+            n = "three" if want == 3 else "six"
+            raise err(key, f"{key} samples need a stress of {n} numbers: add one to stress")
+    spec = CampaignSpec(name=name, seed=seed, samples=samples, bc=bc, stress=stress, alpha=alpha,
+                        periodic=periodic, rectangle=rectangle, hexagon=hexagon, fcc=fcc, packing=packing,
+                        packing_options=popts, method=method, tol=tol, options=options, save_solutions=save,
+                        description=description, source=src)
+    if packing and not spec.points:
+        raise err("stress", "no stress matches the dimension of the packing files")
+    return spec
+
+
+def _packing_dimension(path, fmt=None) -> int:
+    """2 or 3: a packing file's dimension (cached by :func:`forcechain.packing_io.probe`)."""
+    from ..packing_io import probe
+    return probe(path, fmt)[0]
+
+
+def _packing_periodic(path, packing_options) -> bool:
+    """Whether a packing file's box wraps (a text file's: when ``packing_options`` give a box, periodic unless
+    ``periodic = false``): it then pairs with bc "periodic", else with "walls"."""
+    from ..packing_io import probe
+    opts = dict(packing_options)
+    if "box" in opts:
+        return bool(opts.get("periodic", True))
+    return probe(path, opts.get("format"))[1]
 
 
 # ---------------------------------------------------------------------- helpers

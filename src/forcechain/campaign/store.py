@@ -253,7 +253,7 @@ def rows_to_frame(rows):
         if c not in df.columns:
             df[c] = None
     df = df[list(ROW_COLUMNS) + extra]
-    for c in ("p", "nx", "ny"):
+    for c in ("p", "nx", "ny", "nz", "dimension"):
         df[c] = df[c].astype("Int64")
     df["self_stress_free"] = df["self_stress_free"].astype("boolean")
     if rows:

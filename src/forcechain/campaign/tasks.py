@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,10 +45,15 @@ from .spec import _num, load_spec
 
 
 def geometry_key(kind: str, dims) -> str:
-    """``periodic-40x40``, ``rectangle-30x30`` or ``hexagon-p20``."""
+    """``periodic-40x40``, ``rectangle-30x30``, ``hexagon-p20``, ``fcc-cell-8x8x8``, ``fcc-block-8x8x8``, or
+    ``packing-<file stem>-<8 hex digits of SHA-256(path)>``."""
     if kind == "hexagon":
         return f"hexagon-p{int(dims[0])}"
-    return f"{kind}-{int(dims[0])}x{int(dims[1])}"
+    if kind == "packing":
+        path = str(dims[0])
+        stem = os.path.splitext(os.path.basename(path))[0]
+        return f"packing-{stem}-{hashlib.sha256(path.encode('utf-8')).hexdigest()[:8]}"
+    return f"{kind}-{'x'.join(str(int(v)) for v in dims)}"
 
 
 def stress_key(stress) -> str:
@@ -72,12 +78,13 @@ class Task:
     Attributes
     ----------
     key : stable task key (module docstring); point : the key without ``/sNNNN``.
-    geometry, kind, dims : the sample shape (``dims`` = (NX, NY) or (p,)).
-    bc : boundary condition name; stress : (σ11, σ22, σ12).
+    geometry, kind, dims : the sample shape (``dims`` = (NX, NY), (p,), (NX, NY, NZ) or (path,) of a packing).
+    bc : boundary condition name; stress : Voigt order, (σ11, σ22, σ12) or six numbers in 3-D.
     sample : index within the point; alpha : δ bound.
     seed_entropy, spawn_key : the task's ``SeedSequence`` (module docstring).
     method, tol, options : passed to :func:`forcechain.solve`.
     campaign : the campaign name (provenance); save_solution : keep the full HDF5.
+    packing_options : read_packing's keywords for a packing file.
     """
 
     key: str
@@ -96,6 +103,7 @@ class Task:
     options: tuple
     campaign: str
     save_solution: bool = True
+    packing_options: tuple = ()
 
     @property
     def filename(self) -> str:
@@ -109,19 +117,31 @@ class Task:
         if self.kind == "hexagon":
             p = self.dims[0]
             return 3 * p * (p - 1) + 1
-        return self.dims[0] * self.dims[1]
+        if self.kind == "packing":
+            return 0  # known once the file is read
+        n = int(np.prod(self.dims))
+        return 4 * n if self.kind.startswith("fcc") else n
 
     @property
     def size_label(self) -> str:
-        """``p20`` or ``30x30``."""
-        return f"p{self.dims[0]}" if self.kind == "hexagon" else f"{self.dims[0]}x{self.dims[1]}"
+        """``p20``, ``30x30``, ``8x8x8``, or a packing file's name."""
+        if self.kind == "hexagon":
+            return f"p{self.dims[0]}"
+        if self.kind == "packing":
+            return os.path.basename(str(self.dims[0]))
+        return "x".join(str(v) for v in self.dims)
 
     @property
     def size(self) -> float:
-        """Linear size in discs: p for a hexagon, √(NX·NY) for a block or a cell (NX when square)."""
+        """Linear size in discs: p for a hexagon, √(NX·NY) for a block or a cell (NX when square), the cube root of
+        NX·NY·NZ cubic cells in FCC; NaN for a packing file."""
         if self.kind == "hexagon":
             return float(self.dims[0])
-        return float(self.dims[0]) if self.dims[0] == self.dims[1] else math.sqrt(self.dims[0] * self.dims[1])
+        if self.kind == "packing":
+            return float("nan")
+        if len(set(self.dims)) == 1:
+            return float(self.dims[0])
+        return float(np.prod(self.dims)) ** (1.0 / len(self.dims))
 
 
 def expand_tasks(spec) -> list[Task]:
@@ -132,10 +152,10 @@ def expand_tasks(spec) -> list[Task]:
         geometry = geometry_key(kind, dims)
         point = f"{geometry}/{bc}/{stress_key(stress)}"
         words = geometry_words(geometry)
-        for i in range(spec.samples):
+        for i in range(1 if kind == "packing" else spec.samples):  # a packing file is one sample
             tasks.append(Task(
                 key=f"{point}/s{i:04d}", point=point, geometry=geometry, kind=kind, dims=tuple(dims), bc=bc,
                 stress=tuple(stress), sample=i, alpha=spec.alpha, seed_entropy=spec.seed,
                 spawn_key=(*words, i), method=spec.method, tol=spec.tol, options=spec.options,
-                campaign=spec.name, save_solution=spec.save_solutions))
+                campaign=spec.name, save_solution=spec.save_solutions, packing_options=spec.packing_options))
     return tasks

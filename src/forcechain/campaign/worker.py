@@ -31,6 +31,9 @@ ROW_COLUMNS = (
     "cert_ok", "cert_worst", "dof_balance", "self_stress_free", "n_rattlers", "n_chain_discs",
     "method", "solver_version", "iterations", "solve_seconds", "seconds", "host", "forcechain_version",
     "warnings", "path",
+    # 3-D samples and packings (NaN where they do not apply: the 2-D lattice's rows are the columns above)
+    "dimension", "nz", "s33", "s23", "s13", "eps33", "eps23", "eps13", "af4", "af5", "af6",
+    "lambda4", "lambda5", "lambda6", "F4", "F5", "F6", "coordination", "packing_file",
 )
 #: Columns that legitimately differ between two runs of the same task.
 RUN_DEPENDENT_COLUMNS = ("solve_seconds", "seconds", "host", "forcechain_version", "solver_version")
@@ -43,16 +46,23 @@ TEST_HOOK_ENV = "FORCECHAIN_CAMPAIGN_TEST_HOOK"
 
 
 def task_inputs(task: Task) -> dict:
-    """The input columns of a task's row."""
+    """The input columns of a task's row (a stress in Voigt order: the 2-D (σ11, σ22, σ12) or the 3-D six)."""
     p = task.dims[0] if task.kind == "hexagon" else None
-    nx, ny = (None, None) if task.kind == "hexagon" else task.dims
-    return {
+    nx = ny = nz = None
+    if task.kind not in ("hexagon", "packing"):
+        nx, ny = task.dims[:2]
+        nz = task.dims[2] if len(task.dims) == 3 else None
+    st = task.stress
+    names = ("s11", "s22", "s12") if len(st) == 3 else ("s11", "s22", "s33", "s23", "s13", "s12")
+    row = {
         "key": task.key, "point": task.point, "geometry": task.geometry, "kind": task.kind,
         "size": task.size, "size_label": task.size_label, "p": p, "nx": nx, "ny": ny, "bc": task.bc,
-        "s11": task.stress[0], "s22": task.stress[1], "s12": task.stress[2], "alpha": task.alpha,
-        "sample": task.sample, "seed_entropy": task.seed_entropy,
-        "seed_spawn_key": ",".join(str(w) for w in task.spawn_key),
+        "alpha": task.alpha, "sample": task.sample, "seed_entropy": task.seed_entropy,
+        "seed_spawn_key": ",".join(str(w) for w in task.spawn_key), "nz": nz,
+        "packing_file": str(task.dims[0]) if task.kind == "packing" else None,
     }
+    row.update({k: v for k, v in zip(names, st)})
+    return row
 
 
 def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -> dict:
@@ -61,15 +71,12 @@ def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -
     p = sol.problem
     cert = sol.certificate
     iso = cert.isostaticity
-    af = sol.active_fraction_by_direction
-    eps, lam, Fk = sol.strain, sol.lambdas, sol.direction_force
     row = task_inputs(task)
+    row.update(_per_direction(sol))
     row.update({
         "n_discs": p.sample.n_discs, "n_contacts": p.n_contacts, "n_active": sol.n_active,
-        "active_fraction": float(sol.active_fraction), "af1": float(af[0]), "af2": float(af[1]), "af3": float(af[2]),
-        "eps11": float(eps[0]), "eps22": float(eps[1]), "eps12": float(eps[2]),
-        "lambda1": float(lam[0]), "lambda2": float(lam[1]), "lambda3": float(lam[2]),
-        "F1": float(Fk[0]), "F2": float(Fk[1]), "F3": float(Fk[2]), "work": float(sol.work),
+        "active_fraction": float(sol.active_fraction), "work": float(sol.work), "dimension": p.dimension,
+        "coordination": float(sol.coordination),
         "cert_ok": bool(cert.ok), "cert_worst": float(cert.worst), "dof_balance": int(iso.dof_balance),
         "self_stress_free": iso.self_stress_free, "n_rattlers": int(iso.n_rattlers),
         "n_chain_discs": int(iso.n_chain_discs),
@@ -79,6 +86,20 @@ def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -
         "path": f"samples/{task.filename}.h5" if task.save_solution else f"samples/{task.filename}.row.json",
     })
     return row
+
+
+def _per_direction(sol) -> dict:
+    """The strain and the per-direction columns: ``eps11 …`` in Voigt order; ``af1 …``, ``lambda1 …``, ``F1 …``
+    per lattice direction (none for a packing without labels)."""
+    eps = sol.strain
+    names = ("eps11", "eps22", "eps12") if eps.shape[0] == 3 else ("eps11", "eps22", "eps33", "eps23", "eps13",
+                                                                      "eps12")
+    out = {k: float(v) for k, v in zip(names, eps)}
+    for prefix, vals in (("af", sol.active_fraction_by_direction), ("lambda", sol.lambdas),
+                         ("F", sol.direction_force)):
+        if vals is not None:
+            out.update({f"{prefix}{k + 1}": float(v) for k, v in enumerate(vals)})
+    return out
 
 
 def provenance_extra(task: Task, row: dict | None, seconds: float, host: str) -> dict:
@@ -143,7 +164,11 @@ def run_task(task: Task) -> dict:
         warnings.simplefilter("always")
         try:
             _test_hook(task)
-            sample = build(task.kind, task.dims, alpha=task.alpha, seed=task.seed_sequence())
+            if task.kind == "packing":
+                from ..packing_io import read_packing
+                sample = read_packing(task.dims[0], **dict(task.packing_options))
+            else:
+                sample = build(task.kind, task.dims, alpha=task.alpha, seed=task.seed_sequence())
             problem = assemble(sample, task.bc, task.stress)
             opts = options_dict(task.options)
             opts.setdefault("progress", False)  # no per-solve bars inside the workers: the campaign has its own
