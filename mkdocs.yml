@@ -23,6 +23,7 @@ nav:
   - Theory and conventions: theory.md
   - How-to:
       - Solve one sample: howto/solve.md
+      - Any packing, and FCC in 3-D: howto/packings.md
       - Run a campaign (local or Dask): campaigns.md
       - Reproduce the paper: howto/reproduce.md
       - "Reproduction: results and timings": reproduction.md

@@ -16,6 +16,7 @@ ratio to one factorisation. Ratios compare numbers measured in this run only.
 
     python benchmarks/bench_solvers.py --sizes 32 100 112 316 --sweep 112 --repeat 3   # docs/benchmarks.md
     python benchmarks/bench_solvers.py --sizes 1000 --highs-max-n 0
+    python benchmarks/bench_solvers.py --lattice fcc --sizes 8 12 16 20 --highs-max-n 2048 --linprog-method highs-ipm
 """
 from __future__ import annotations
 
@@ -30,11 +31,18 @@ import time
 import warnings
 
 
-def _problem(nx, stress=(1.0, 1.0, 0.0)):
+def _problem(nx, lattice="triangular"):
+    """The periodic NX×NX triangular cell, or the FCC cell of NX×NX×NX cubic cells (isotropic load, α = 0.01, seed 1)."""
     import forcechain as fc
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return fc.assemble(fc.periodic_cell(nx, nx, alpha=0.01, seed=1), "periodic", stress)
+        if lattice == "fcc":
+            return fc.assemble(fc.fcc_cell(nx, nx, nx, alpha=0.01, seed=1), "periodic", (1, 1, 1, 0, 0, 0))
+        return fc.assemble(fc.periodic_cell(nx, nx, alpha=0.01, seed=1), "periodic", (1.0, 1.0, 0.0))
+
+
+def _n(nx, lattice):
+    return 4 * nx ** 3 if lattice == "fcc" else nx * nx
 
 
 def _peak_gb():
@@ -45,7 +53,7 @@ def run_single(kind, nx, args):
     """One measurement in this process; returns a dict (printed as JSON by the child)."""
     import numpy as np
     import forcechain as fc
-    p = _problem(nx)
+    p = _problem(nx, args.lattice)
     out = {"kind": kind, "nx": nx, "n": p.sample.n_discs, "N": p.n_contacts}
     if kind == "ipm":
         t = time.perf_counter()
@@ -60,7 +68,7 @@ def run_single(kind, nx, args):
         from scipy.optimize import linprog
         hs, fs = p.gap_scale, p.force_scale
         t = time.perf_counter()
-        res = linprog(p.h0 / hs, A_eq=p.G.T.tocsr(), b_eq=p.F / fs, bounds=(0, None), method="highs",
+        res = linprog(p.h0 / hs, A_eq=p.G.T.tocsr(), b_eq=p.F / fs, bounds=(0, None), method=args.linprog_method,
                       options={"time_limit": float(args.highs_time_limit)})
         out.update(seconds=time.perf_counter() - t, ok=bool(res.status == 0), message=res.message,
                    version=f"scipy {scipy.__version__}")
@@ -96,7 +104,8 @@ def run_single(kind, nx, args):
 
 def child(kind, nx, args, extra=()):
     cmd = [sys.executable, os.path.abspath(__file__), "--single", kind, str(nx),
-           "--threads", str(args.threads or 0), "--highs-time-limit", str(args.highs_time_limit), *extra]
+           "--threads", str(args.threads or 0), "--highs-time-limit", str(args.highs_time_limit),
+           "--lattice", args.lattice, "--linprog-method", args.linprog_method, *extra]
     if args.progress:
         cmd.append("--progress")
     # with --progress the child's stderr (its progress bar) goes to this process's stderr
@@ -113,6 +122,10 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 100, 112, 316],
                     help="NX of the NX×NX periodic cells (n = NX² discs)")
     ap.add_argument("--highs-max-n", type=int, default=20000, help="run linprog only up to this many discs")
+    ap.add_argument("--lattice", choices=["triangular", "fcc"], default="triangular",
+                    help="periodic NX×NX discs (default), or FCC cells of NX×NX×NX cubic cells (4·NX³ spheres)")
+    ap.add_argument("--linprog-method", choices=["highs", "highs-ds", "highs-ipm"], default="highs",
+                    help="scipy linprog's method for the baseline (default highs)")
     ap.add_argument("--highs-time-limit", type=float, default=1200.0, help="linprog time limit (s)")
     ap.add_argument("--sweep", type=int, nargs="*", default=[], help="NX at which to time the 7-load sweep")
     ap.add_argument("--repeat", type=int, default=1, help="ipm runs per size (the median is printed)")
@@ -143,10 +156,10 @@ def main(argv=None):
         ipm["seconds_all"] = [r["seconds"] for r in runs]
         chol = child("chol", nx, args, ["--load-active", tmp]) if ipm.get("ok") else None
         os.unlink(tmp)
-        lp = child("linprog", nx, args) if nx * nx <= args.highs_max_n else None
+        lp = child("linprog", nx, args) if _n(nx, args.lattice) <= args.highs_max_n else None
         sw = child("sweep", nx, args) if nx in args.sweep else None
         rows.append({"nx": nx, "ipm": ipm, "chol": chol, "linprog": lp, "sweep": sw})
-        print(f"  measured {nx}x{nx}: ipm {ipm['seconds']:.2f} s ok={ipm.get('ok')}", flush=True)
+        print(f"  measured NX = {nx}: ipm {ipm['seconds']:.2f} s ok={ipm.get('ok')}", flush=True)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1, default=str)
@@ -158,7 +171,7 @@ def main(argv=None):
     print("| n | method | seconds | peak RSS (GB) | vs linprog (same run) | vs one Cholesky | notes |")
     print("|---:|---|---:|---:|---:|---:|---|")
     for r in rows:
-        n = r["nx"] ** 2
+        n = _n(r["nx"], args.lattice)
         ipm, chol, lp, sw = r["ipm"], r["chol"], r["linprog"], r["sweep"]
         lp_ok = lp is not None and lp.get("ok")
         ch = chol["seconds"] if chol else None
@@ -173,7 +186,7 @@ def main(argv=None):
             print(f"| {n} | one Cholesky of G_CᵀG_C | {fmt(ch)} | {fmt(chol.get('peak_gb'))} | — | 1 | "
                   f"analysis {fmt(chol.get('analysis'))} s + factorisation {fmt(chol.get('factor'))} s ({chol.get('version')}) |")
         if lp is not None:
-            print(f"| {n} | scipy linprog(highs) | {fmt(lp['seconds'])} | {fmt(lp.get('peak_gb'))} | 1 | "
+            print(f"| {n} | scipy linprog({args.linprog_method}) | {fmt(lp['seconds'])} | {fmt(lp.get('peak_gb'))} | 1 | "
                   f"{fmt(lp['seconds'] / ch, 1) + '×' if ch else '—'} | "
                   f"{'optimal' if lp_ok else str(lp.get('message'))[:60]} |")
         if sw is not None:

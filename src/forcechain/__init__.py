@@ -13,6 +13,7 @@ from .errors import (CertificateError, CornerStrutWarning, ForceChainError, Inpu
                      SmallCellWarning, SolverError, UnsustainableLoadError)
 from .lattice import Sample, build, draw_delta, fcc_block, fcc_cell, hexagon, load_delta, periodic_cell, rectangle
 from .packing import Packing, make_packing
+from .packing_io import read_packing, write_packing
 from .mechanics import (check_sustainable, direction_forces_from_stress, strain_from_lambdas,
                         stress_from_direction_forces)
 from .problem import Problem, assemble
@@ -29,7 +30,7 @@ def equilibrium(sample, bc="periodic", stress=(1.0, 1.0, 0.0), method="auto", **
 
 __all__ = [
     "Sample", "periodic_cell", "rectangle", "hexagon", "fcc_cell", "fcc_block", "build", "draw_delta", "load_delta",
-    "Packing", "make_packing",
+    "Packing", "make_packing", "read_packing", "write_packing",
     "Periodic", "RigidWalls", "PressureBoundary", "boundary_from_name",
     "Problem", "assemble", "solve", "equilibrium", "available_methods", "Solution", "solve_load_sweep", "biaxial_stresses",
     "Certificate", "certify", "check_sustainable", "direction_forces_from_stress",

@@ -215,6 +215,9 @@ class IPMSettings:
     #: open (f/s < ``reduce_open``), their rows are replaced by their disc blocks, and again each time as many more
     #: have opened or a dropped one has closed up to f/s > ``reduce_readmit``.
     reduce_min_unknowns: int = 100_000
+    #: ... and in 3-D from this many: a 3-D stiffness fills its factor far more (at 4·10³ FCC spheres, 12 000
+    #: unknowns, the whole matrix's factorisation already dominates the solve), so the reduction pays at any size.
+    reduce_min_unknowns_3d: int = 0
     reduce_min_drop: float = 0.15
     reduce_open: float = 3e-3
     reduce_readmit: float = 3e-2
@@ -225,11 +228,21 @@ class IPMSettings:
     #: From this many unknowns on (PARDISO, reduced matrices on), the whole matrix is factorised in single
     #: precision (a preconditioner), and analysed again in double once μ < ``single_mu`` with it still in use.
     single_min_unknowns: int = 100_000
+    #: ... and in 3-D from this many.
+    single_min_unknowns_3d: int = 0
     single_mu: float = 1e-4
     #: The exact finish (exact solve and mending rounds) every set goes through.
     exact: ExactSettings = field(default_factory=ExactSettings)
     repair: RepairSettings = field(default_factory=RepairSettings)
     pardiso: PardisoSettings = field(default_factory=PardisoSettings)
+
+    def reduce_from(self, dimension: int) -> int:
+        """The unknowns from which reduced normal matrices are used in ``dimension``."""
+        return self.reduce_min_unknowns_3d if dimension == 3 else self.reduce_min_unknowns
+
+    def single_from(self, dimension: int) -> int:
+        """The unknowns from which the whole matrix is factorised in single precision in ``dimension``."""
+        return self.single_min_unknowns_3d if dimension == 3 else self.single_min_unknowns
 
     def __post_init__(self):
         _integer("max_iter", self.max_iter, 1, 80)
@@ -249,6 +262,8 @@ class IPMSettings:
         _integer("reduce_min_unknowns", self.reduce_min_unknowns, 0, 100_000)
         _integer("reduced_cg_iterations", self.reduced_cg_iterations, 0, 10)
         _integer("single_min_unknowns", self.single_min_unknowns, 0, 100_000)
+        _integer("reduce_min_unknowns_3d", self.reduce_min_unknowns_3d, 0, 0)
+        _integer("single_min_unknowns_3d", self.single_min_unknowns_3d, 0, 0)
         for name, ex in (("history_mu", 1e-6), ("early_mu", 1e-9), ("settle_mu", 1e-13), ("large_settle_mu", 1e-15),
                          ("early_undecided", 2e-3), ("early_mending_iterations", 4), ("reduce_min_drop", 0.15),
                          ("reduce_open", 3e-3), ("reduce_readmit", 3e-2), ("reduced_cg_tol", 0.1)):

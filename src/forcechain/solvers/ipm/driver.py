@@ -53,7 +53,8 @@ def _postfix(bar, text: str) -> None:
 def normal_equations_for(problem, settings: IPMSettings) -> NormalEquations:
     """The whole normal matrix of ``problem`` as ``settings`` ask for it: in single precision from
     ``single_min_unknowns`` unknowns on, where reduced matrices are used (``reduce_min_unknowns``)."""
-    single = problem.n_dof >= max(settings.single_min_unknowns, settings.reduce_min_unknowns)
+    d = problem.dimension
+    single = problem.n_dof >= max(settings.single_from(d), settings.reduce_from(d))
     return NormalEquations(problem, settings.backend, settings.threads, single=single, pardiso=settings.pardiso)
 
 
@@ -113,7 +114,7 @@ def _run(problem, ne, st: IPMSettings, tol, start, progress, t0, snapshot):
     version = _version(ne.backend)
     policy = CandidateSets(problem, ne, scaled, traj, settings=st, tol=tol, t0=t0, version=version,
                            warm=start is not None, report=report)
-    matrices = NormalMatrices(ne, st)
+    matrices = NormalMatrices(ne, st, problem.dimension)
     try:
         while it < st.max_iter:
             if policy.first_fail is not None and it - policy.first_fail >= st.after_fail_iterations:

@@ -22,11 +22,11 @@ __all__ = ["NormalMatrices"]
 class NormalMatrices:
     """The whole normal matrix ``ne`` and the one in use (``current``: ne, a reduced or a double-precision copy)."""
 
-    def __init__(self, ne: NormalEquations, settings):
+    def __init__(self, ne: NormalEquations, settings, dimension: int = 2):
         self.ne = ne
         self.settings = settings
         self.current = ne
-        self.reduce_on = ne.m >= settings.reduce_min_unknowns
+        self.reduce_on = ne.m >= settings.reduce_from(dimension)
 
     def for_iteration(self, it: int, f, s, mu: float):
         """The matrix to factorise at iteration ``it`` (iterate f, s; duality measure μ)."""
