@@ -135,7 +135,7 @@ SETTINGS = {
     "ipm": "proximal after_fail_iterations history_mu history_sets early_mu early_undecided early_undecided_max "
            "early_mending_iterations early_max_unknowns settle_mu large_settle_mu widen_max_undecided "
            "reduce_min_unknowns reduce_min_drop reduce_open reduce_readmit reduced_cg_iterations reduced_cg_tol "
-           "single_min_unknowns single_mu regularization correctors",
+           "single_min_unknowns single_mu regularization correctors reduce_min_unknowns_3d single_min_unknowns_3d",
     "sweep": "warm_mu warm_max_change",
     "exact": "schur_cond_max exact_residual_max near_carried bordered_max_contacts bordered_metis_max_contacts "
              "bordered_contact_block bordered_refine_gain update_max_columns update_max_border update_min_contacts "
