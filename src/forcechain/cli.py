@@ -189,6 +189,18 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    """Run ``forcechain study NAME``: its ensembles (resumable), its analysis and its report."""
+    from pathlib import Path
+
+    from .studies import run_study
+    out = args.out or f"study_{args.name}"
+    run_study(args.name, scale=args.scale, out=out, workers=args.workers, scheduler=args.scheduler,
+              progress=args.progress)
+    print(f"report: {Path(out) / 'report.md'}; numbers: {Path(out) / 'study.json'}")
+    return 0
+
+
 def cmd_export(args) -> int:
     from .export import export_vtk
     path = export_vtk(args.file, args.vtk)
@@ -275,6 +287,19 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", dest="progress", action="store_false", default=True)
     r.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     r.set_defaults(func=cmd_reproduce)
+
+    from .studies import STUDIES
+    st = sub.add_parser("study", help="run a study beyond the paper (ensembles, analysis, report)",
+                        description="Studies: " + "; ".join(f"{k}: {v[1]}" for k, v in STUDIES.items())
+                        + ". Ensembles run through the campaign engine (rerun to resume).")
+    st.add_argument("name", choices=sorted(STUDIES), help="the study")
+    st.add_argument("--scale", default="default", help="sizes and sample counts (fcc: quick, default, large)")
+    st.add_argument("--out", default=None, metavar="DIR", help="output directory (default study_NAME)")
+    st.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: cores)")
+    st.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run on instead")
+    st.add_argument("--no-progress", dest="progress", action="store_false", default=True)
+    st.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
+    st.set_defaults(func=cmd_study)
 
     e = sub.add_parser("export", help="write a ParaView (VTK PolyData) file", description="Export a solution file to VTK PolyData: discs as points, contacts as lines.")
     e.add_argument("file", metavar="FILE.h5")
