@@ -301,9 +301,12 @@ def make_parser() -> argparse.ArgumentParser:
     st.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     st.set_defaults(func=cmd_study)
 
-    e = sub.add_parser("export", help="write a ParaView (VTK PolyData) file", description="Export a solution file to VTK PolyData: discs as points, contacts as lines.")
-    e.add_argument("file", metavar="FILE.h5")
-    e.add_argument("--vtk", required=True, metavar="OUT.vtp")
+    e = sub.add_parser("export", help="write a ParaView (VTK PolyData) file",
+                       description="Export a solution file to VTK PolyData: particles as points (with their "
+                                   "diameter), contacts as lines with their force, gap and active flag.")
+    e.add_argument("file", metavar="FILE.h5", help="a solution file written by solve --out or a campaign")
+    e.add_argument("--vtk", required=True, metavar="OUT.vtp",
+                   help="the VTK file to write (ParaView steps: docs/howto/paraview.md)")
     e.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     e.set_defaults(func=cmd_export)
 
