@@ -1,10 +1,11 @@
 """Boundary conditions as data (docs/theory.md, "Boundary conditions").
 
 A boundary condition says which degrees of freedom exist and how the load
-enters; :func:`forcechain.problem.assemble` and each solver interpret it. All
-three implement the load so that eq. 3, ``σ = (a/A) Σ f_l n_l⊗n_l``, holds
+enters; :func:`forcechain.problem.assemble` and each solver interpret it. The
+first three implement the load so that eq. 3, ``σ = (a/A) Σ f_l n_l⊗n_l``, holds
 exactly on every solution with ``A = N a²/(2√3)``, N the number of contacts of
-the problem (documented per class as ``area``).
+the problem (documented per class as ``area``); on a rigid floor (:class:`PileBoundary`)
+the floor's reactions leave only the components of eq. 3 with a vertical index fixed.
 """
 from __future__ import annotations
 
@@ -58,12 +59,36 @@ class PressureBoundary:
     has_strain = False
 
 
-BOUNDARY_CONDITIONS = {"periodic": Periodic, "walls": RigidWalls, "pressure": PressureBoundary}
+@dataclass(frozen=True)
+class PileBoundary:
+    """A pile on a rigid rough floor: U = the displacements of the particles that are neither floor nor wall.
+
+    The floor is the bottom row of the lattice block (the bottom layer in 3-D): its particles are fixed. The
+    top surface (the particles whose missing lattice neighbours all lie above) is free and loaded as a free
+    boundary under the imposed stress (:class:`PressureBoundary`'s ``−Σ_missing b_k n_k``). The sides are
+    free under the same loads (``walls=False``, name ``"pile"``) or rigid rough walls fixed with the floor
+    (``walls=True``, name ``"box"``: every other perimeter particle is fixed). Contacts are the bonds touching
+    at least one free particle (a bond between two fixed ones is part of the support); nothing is pinned.
+    Area ``A = N a²/(2√3)`` as for the other BCs. Eq. 3 holds for the components with a vertical index
+    (σ22 and σ12 in 2-D) on the pile, where the floor's reactions have no moment about the floor's line; with
+    side walls it is not an identity (docs/theory.md, "Boundary conditions").
+    """
+
+    walls: bool = False
+    has_strain = False
+
+    @property
+    def name(self) -> str:
+        return "box" if self.walls else "pile"
 
 
-def boundary_from_name(name) -> Periodic | RigidWalls | PressureBoundary:
-    """``"periodic"``, ``"walls"`` or ``"pressure"`` (or an instance, returned as is)."""
-    if isinstance(name, (Periodic, RigidWalls, PressureBoundary)):
+BOUNDARY_CONDITIONS = {"periodic": Periodic, "walls": RigidWalls, "pressure": PressureBoundary,
+                       "pile": PileBoundary, "box": lambda: PileBoundary(walls=True)}
+
+
+def boundary_from_name(name) -> Periodic | RigidWalls | PressureBoundary | PileBoundary:
+    """``"periodic"``, ``"walls"``, ``"pressure"``, ``"pile"`` or ``"box"`` (or an instance, returned as is)."""
+    if isinstance(name, (Periodic, RigidWalls, PressureBoundary, PileBoundary)):
         return name
     try:
         return BOUNDARY_CONDITIONS[str(name)]()

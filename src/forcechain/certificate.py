@@ -148,7 +148,8 @@ def certify(problem, force, U, active, tol: float = CERTIFICATE_TOL,
     neg_f = max(0.0, -float(f.min(initial=0.0))) / fs
     s = stress_from_forces(problem, f)
     ref = float(np.max(np.abs(problem.stress)))
-    s_err = float(np.max(np.abs(s - problem.stress))) / ref
+    target, held = problem.eq3_reference  # the components eq. 3 is an identity for (all but on a floor)
+    s_err = float(np.max(np.abs(s - target)[held], initial=0.0)) / ref
     vals = (dual_gap, eq, comp, neg_gap, neg_f, s_err)
     ok = bool(all(np.isfinite(v) and v <= tol for v in vals))
     return Certificate(*map(float, vals), tol, ok,

@@ -8,7 +8,8 @@ Layout (``forcechain solve --out`` and every campaign sample file):
   ``contacts/h0`` (N,) float64; ``contacts/active`` (N,) bool; a packing's ``contacts/length`` (N,) |r_l|.
 * ``discs/x`` (n, d) centres, ``discs/diameter`` (n,), ``discs/u`` (n, d) displacements; a lattice's
   ``discs/delta`` (n,); a packing's ``discs/wall`` (n,) bool. (Files of format version 1 had ``discs/x`` and
-  ``discs/y`` (n,) and no normals; :func:`read_h5` reads them in the current layout.)
+  ``discs/y`` (n,) and no normals; :func:`read_h5` reads them in the current layout.) A problem assembled
+  with an extra load (``assemble(..., extra_load=)``) has it in ``discs/extra_load`` (n, d).
 * ``solution/U`` (m,) the generalized displacements (so the file can be re-certified).
 * ``trajectory/<name>`` (steps,) for iterative methods that recorded one.
 * root attributes: every input (sample kind, dims, spacing, alpha, seed, bc,
@@ -73,6 +74,8 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
             d["x"] = s.x
             d["diameter"] = s.diameters
             d["u"] = solution.displacement
+            if p.extra_load is not None:
+                d["extra_load"] = p.extra_load
             packing = s.kind == "packing"
             if packing:
                 c["length"] = p.length
@@ -177,7 +180,8 @@ def load_solution(path, *, tol: float | None = None):
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        problem = assemble(sample, str(a["bc"]), np.asarray(a["stress"], dtype=np.float64))
+        problem = assemble(sample, str(a["bc"]), np.asarray(a["stress"], dtype=np.float64),
+                           extra_load=d["discs"].get("extra_load"))
     f = d["contacts"]["force"]
     U = d["solution"]["U"]
     active = d["contacts"]["active"].astype(bool)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .boundary import Periodic, PressureBoundary, RigidWalls, boundary_from_name
+from .boundary import Periodic, PileBoundary, PressureBoundary, RigidWalls, boundary_from_name
 from .errors import CornerStrutWarning, InputError, SmallCellWarning
 from .mechanics import (VOIGT, as_stress, check_sustainable, check_sustainable_fcc, n_voigt, strain_coefficients,
                         voigt_work)
@@ -59,6 +59,8 @@ class Problem:
     n_gauge : rigid motions removed by pinning.
     force_scale : the typical contact force f_s: max_k |F_k| on a lattice; for a packing, the mean force of the
         load carried uniformly, ``max(|tr σ|, max |σ_ij|) V / Σ_l |r_l|``.
+    extra_load : (n, d) forces on the particles added to the boundary condition's load (``assemble(...,
+        extra_load=)``), or None.
     """
 
     sample: object
@@ -78,6 +80,7 @@ class Problem:
     n_gauge: int
     length: np.ndarray = None
     force_scale: float = 1.0
+    extra_load: np.ndarray | None = None
 
     @property
     def dimension(self) -> int:
@@ -122,6 +125,37 @@ class Problem:
             scale[-ns:] = max(float(np.abs(self.F[-ns:]).max()), 1e-300)
         scale.setflags(write=False)
         return scale
+
+    @functools.cached_property
+    def eq3_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """(target, held): the Voigt stress eq. 3 returns on every solution of this problem, and which of its
+        components that is an identity for (docs/theory.md, "Boundary conditions").
+
+        The imposed stress, every component, unless the load is not the stress's alone: with strain unknowns the
+        strain rows of ``Gᵀ f = F`` are eq. 3 times V, so the target is F_ε / V (an extra load's first moment
+        included); on a pile the floor's reactions have no moment about the floor's line, so the components with
+        a vertical index are ``−(1/V) Σ_p (x_p,⊥ − x_floor,⊥) F_p`` over the loaded particles; with side walls
+        (``box``), or an extra load under ``pressure`` (its reaction goes to the gauge pins), none is."""
+        nv = self.stress.shape[0]
+        d = self.dimension
+        pile = isinstance(self.bc, PileBoundary)
+        if self.extra_load is None and not pile:
+            return self.stress, np.ones(nv, dtype=bool)
+        if self.n_strain:
+            Fe = self.F[-self.n_strain:] / self.area
+            target = np.array([Fe[k] if i == j else 0.5 * Fe[k] for k, (i, j) in enumerate(VOIGT[d])])
+            return target, np.ones(nv, dtype=bool)
+        if pile and not self.bc.walls:
+            free = self.disc_dof >= 0
+            load = np.zeros(self.disc_dof.shape)
+            load[free] = self.F[self.disc_dof[free]]
+            height = self.sample.x[:, d - 1] - float(self.sample.x[:, d - 1].min())
+            row = -(height @ load) / self.area  # T_{⊥b}/V for b = 1 … d
+            held = np.array([d - 1 in (i, j) for i, j in VOIGT[d]])
+            target = np.array([row[j if i == d - 1 else i] if h else self.stress[k]
+                               for k, ((i, j), h) in enumerate(zip(VOIGT[d], held))])
+            return target, held
+        return self.stress, np.zeros(nv, dtype=bool)
 
     @property
     def direction_counts(self) -> np.ndarray:
@@ -198,6 +232,9 @@ def _check_bc(sample, bc):
     if not isinstance(bc, Periodic) and sample.periodic:
         raise InputError(f"bc = {bc.name!r} needs a bounded sample, not a periodic cell: use bc='periodic'")
     if sample.kind == "packing":
+        if isinstance(bc, PileBoundary):
+            raise InputError(f"bc = {bc.name!r} needs a lattice block (its floor is the bottom row, its top loads come "
+                             "from the missing lattice neighbours): use bc='walls' for a packing")
         if isinstance(bc, PressureBoundary):
             raise InputError("bc = 'pressure' needs a lattice sample (its boundary loads come from the missing lattice "
                              "neighbours): use bc='periodic' or bc='walls' for a packing")
@@ -218,6 +255,58 @@ def _check_bc(sample, bc):
             "struts of a few contacts between two walls, which can carry most of the load with huge forces "
             "and make N*/N collapse; use a hexagon for wall statistics",
             CornerStrutWarning, stacklevel=3)
+
+
+def pile_fixed(sample, bc) -> np.ndarray:
+    """(n,) bool: the particles a pile holds fixed, the floor (the lowest row, or layer) and under side walls
+    (``bc.walls``) every perimeter particle that is not on the top surface (a particle whose missing lattice
+    neighbours all lie above it)."""
+    d = sample.dimension
+    z = sample.x[:, d - 1]
+    fixed = np.isclose(z, z.min(), rtol=0.0, atol=1e-9 * sample.spacing)
+    if bc.walls:
+        K = sample.directions.shape[0]
+        has_plus = np.zeros((sample.n_particles, K), dtype=bool)
+        has_minus = np.zeros((sample.n_particles, K), dtype=bool)
+        has_plus[sample.bond_i, sample.bond_dir - 1] = True
+        has_minus[sample.bond_j, sample.bond_dir - 1] = True
+        up = sample.directions[:, d - 1] > 0  # a missing +n_k neighbour lies above iff n_k points up
+        down = sample.directions[:, d - 1] < 0
+        top = np.all(has_plus | up, axis=1) & np.all(has_minus | down, axis=1)
+        fixed |= sample.perimeter & ~top
+    return fixed
+
+
+def _extra_loads(sample, extra_load, disc_dof, n_strain, m) -> np.ndarray:
+    """(m,) the generalized load of forces (n, d) on the particles: the work ``Σ_p F_p·u_p`` with
+    ``u_p = ũ_p − ε·(x_p − centre)``; loads on fixed components go to the support and do not enter."""
+    n, d = disc_dof.shape
+    load = np.asarray(extra_load, dtype=np.float64)
+    if load.shape != (n, d) or not np.all(np.isfinite(load)):
+        raise InputError(f"extra_load has shape {load.shape}{'' if np.all(np.isfinite(load)) else ' and non-finite entries'}"
+                         f": give finite forces of shape ({n}, {d}), one row per particle")
+    F = np.zeros(m)
+    free = disc_dof >= 0
+    np.add.at(F, disc_dof[free], load[free])
+    if n_strain:
+        F[m - n_strain:] += strain_work(load, sample.x - sample.center).sum(axis=0)
+    return F
+
+
+def load_vector(problem: Problem, load) -> np.ndarray:
+    """(m,) the generalized load of forces ``load`` (n, d) on the particles of ``problem``, as ``assemble(...,
+    extra_load=load)`` adds it to F (loads on fixed components go to the support)."""
+    return _extra_loads(problem.sample, load, problem.disc_dof, problem.n_strain, problem.n_dof)
+
+
+def strain_work(force, arm) -> np.ndarray:
+    """(…, d(d+1)/2) the generalized load on the strain unknowns of forces ``force`` (…, d) acting at ``arm``
+    (…, d) = x − centre: ``−F·ε·r`` is their work when u = ũ − ε·r, i.e. ``−(F_a r_a)`` on the diagonal and
+    ``−(F_a r_b + F_b r_a)`` on each off-diagonal pair, in Voigt order."""
+    force, arm = np.asarray(force, dtype=np.float64), np.asarray(arm, dtype=np.float64)
+    d = force.shape[-1]
+    return -np.stack([force[..., i] * arm[..., i] if i == j else force[..., i] * arm[..., j] + force[..., j] * arm[..., i]
+                      for i, j in VOIGT[d]], axis=-1)
 
 
 def _direction_forces(sample, stress):
@@ -260,12 +349,14 @@ def _pressure_loads(sample, net, b, disc_dof, dof_free, m):
     return F
 
 
-def assemble(sample, bc="periodic", stress=None) -> Problem:
+def assemble(sample, bc="periodic", stress=None, *, extra_load=None) -> Problem:
     """Assemble G, h0 and F for ``sample`` (a lattice Sample or a Packing) under ``bc`` and ``stress``.
 
     ``stress``: Voigt order, 3 entries in 2-D, 6 in 3-D (default: isotropic, (1, 1, 0) or (1, 1, 1, 0, 0, 0)).
     On a lattice the sustainability of eq. 11 (its FCC form in 3-D) is checked first (raises
-    :class:`~forcechain.errors.UnsustainableLoadError`).
+    :class:`~forcechain.errors.UnsustainableLoadError`). ``extra_load``: (n, d) forces on the particles (a
+    point force, say) added to the boundary condition's load by their work on U (:func:`_extra_loads`);
+    kept as ``Problem.extra_load``.
     """
     bc = boundary_from_name(bc)
     dim = sample.dimension
@@ -290,6 +381,13 @@ def assemble(sample, bc="periodic", stress=None) -> Problem:
         bi, bj, bk, nrm, h0 = bi[keep], bj[keep], bk[keep], nrm[keep], h0[keep]
         length = None if length is None else length[keep]
         free = inner
+    elif isinstance(bc, PileBoundary):
+        free = ~pile_fixed(sample, bc)
+        if not free.any():
+            raise InputError(f"bc = {bc.name!r} leaves no free particle in {sample.label}: use a larger sample")
+        keep = free[bi] | free[bj]  # a bond between two fixed particles is part of the support
+        bi, bj, bk, nrm, h0 = bi[keep], bj[keep], bk[keep], nrm[keep], h0[keep]
+        length = None if length is None else length[keep]
     else:
         free = np.ones(n, dtype=bool)
     N = bi.shape[0]
@@ -337,6 +435,10 @@ def assemble(sample, bc="periodic", stress=None) -> Problem:
         counts = np.bincount(bk, minlength=net.directions.shape[0] + 1)[1:].astype(np.float64)
         b = (N / float(net.directions.shape[0])) * Fk / counts
         F = _pressure_loads(sample, net, b, disc_dof, dof_free, m)
+    if extra_load is not None:
+        extra_load = np.array(extra_load, dtype=np.float64)
+        F = F + _extra_loads(sample, extra_load, disc_dof, n_strain, m)
+        extra_load.setflags(write=False)
     r = np.concatenate(rows); c = np.concatenate(cols); v = np.concatenate(vals)
     G = sp.csr_matrix((v, (r, c)), shape=(N, m))
     G.sum_duplicates()
@@ -347,7 +449,7 @@ def assemble(sample, bc="periodic", stress=None) -> Problem:
     for arr in (h0, F, bi, bj, bk, nrm, disc_dof, stress, lengths) + ((Fk,) if Fk is not None else ()):
         arr.setflags(write=False)
     return Problem(sample, bc, stress, G, h0, F, bi, bj, bk, nrm, disc_dof, n_strain, area, Fk, len(pins),
-                   None if length is None else lengths, fs)
+                   None if length is None else lengths, fs, extra_load)
 
 
 def _lattice_strain_coefficients(nrm, a):
