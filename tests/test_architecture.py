@@ -34,6 +34,7 @@ ALLOWED = {
     "export": _CORE | {"io", "analysis"},
     "plotting": _CORE | {"io", "analysis"},
     "reproduce": _CORE | {"io", "analysis", "campaign", "plotting", "export"} | _SOLVERS,
+    "greens": _CORE | {"io", "analysis"} | _SOLVERS,
 }
 
 

@@ -21,6 +21,7 @@ from .solution import Solution
 from .solvers import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
                       ViscousSettings, available_methods, solve)
 from .solvers.sweep import biaxial_stresses, solve_load_sweep
+from .greens import LinearResponse, Response, response
 
 
 def equilibrium(sample, bc="periodic", stress=(1.0, 1.0, 0.0), method="auto", **options):
@@ -38,5 +39,5 @@ __all__ = [
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
     "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "PardisoSettings",
-    "SweepSettings",
+    "SweepSettings", "response", "LinearResponse", "Response",
 ]

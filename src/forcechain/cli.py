@@ -203,6 +203,30 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_response(args) -> int:
+    from .greens.ensemble import ResponseSpec, run_response
+    from .lattice import parse_size
+
+    if args.hexagon is not None and args.size is not None:
+        raise InputError("give either --size or --hexagon, not both")
+    disc = args.disc
+    if disc != "top":
+        try:
+            disc = int(disc)
+        except ValueError:
+            raise InputError(f"--disc {args.disc!r} is not an index or 'top'") from None
+    force = _numbers(args.force, "--force")
+    spec = ResponseSpec(bc=args.bc, hexagon=None if args.size else (args.hexagon or 40),
+                        size=tuple(parse_size(args.size)) if args.size else None, seed=args.seed, alpha=args.alpha,
+                        stress=tuple(_stress(args.stress)), disc=disc, force=tuple(force), samples=args.samples,
+                        scale=args.scale, method=args.method, depths=tuple(int(v) for v in _numbers(args.depths, "--depths"))
+                        if args.depths else ())
+    summary = run_response(spec, args.out, progress=args.progress)
+    print(f"forcechain: {summary['samples']} responses ({summary['modes']['linear']} linear, "
+          f"{summary['modes']['finite']} finite) in {summary['seconds']:.1f} s; report: {args.out}/report.md")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     from .solvers import available_methods
 
@@ -275,6 +299,31 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", dest="progress", action="store_false", default=True)
     r.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     r.set_defaults(func=cmd_reproduce)
+
+    rp = sub.add_parser("response", help="ensemble response of a pile to a point force",
+                        description="The response of piles on a rigid floor to a point force on a top disc: per-sample "
+                                    "HDF5, summary.json (profiles at depths), figures and report.md.")
+    rp.add_argument("--bc", choices=["walls", "pressure", "pile", "box"], default="walls",
+                    help="walls: the paper's rigid walls, the bottom row the floor; pressure (= pile): the bottom row "
+                         "fixed, the other sides free under the stress; box: bottom row and sides fixed")
+    rg = rp.add_mutually_exclusive_group()
+    rg.add_argument("--hexagon", metavar="P", type=int, default=None, help="hexagon with P discs per edge (default 40)")
+    rg.add_argument("--size", metavar="NXxNY", default=None, help="or a rectangular block")
+    rp.add_argument("--seed", type=int, default=1, help="seed of sample 0; sample i has seed + i (default 1)")
+    rp.add_argument("--alpha", type=float, default=0.01, help="disorder (default 0.01)")
+    rp.add_argument("--stress", default=None, metavar="S11,S22,S12", help="the pile's stress (default 1,1,0)")
+    rp.add_argument("--disc", default="top", help="the loaded disc: an index or top (default top)")
+    rp.add_argument("--force", default="0,-1", metavar="FX,FY", help="the point force (default 0,-1)")
+    rp.add_argument("--samples", type=int, default=32, help="number of samples (default 32)")
+    rp.add_argument("--scale", type=float, default=1e-3, help="scale of the finite re-solve where the active network "
+                                                              "cannot carry the force (default 1e-3)")
+    rp.add_argument("--depths", default=None, metavar="D1,D2,...", help="depths of the profiles in summary.json "
+                                                                      "(default 2, 4, 8, … and the deepest row)")
+    rp.add_argument("--method", default="auto", choices=available_methods(), help="solver (default auto)")
+    rp.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    rp.add_argument("--no-progress", dest="progress", action="store_false", default=True, help="no progress bar")
+    rp.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
+    rp.set_defaults(func=cmd_response)
 
     e = sub.add_parser("export", help="write a ParaView (VTK PolyData) file", description="Export a solution file to VTK PolyData: discs as points, contacts as lines.")
     e.add_argument("file", metavar="FILE.h5")

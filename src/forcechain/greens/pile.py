@@ -10,15 +10,20 @@ from ..problem import pile_fixed
 __all__ = ["top_disc", "resolve_disc", "floor_mask", "depth_and_offset"]
 
 
-def top_disc(sample) -> int:
-    """The middle particle of the top row (layer in 3-D): of those at the greatest height, the one nearest
-    their mean horizontal position (the lower index of two equally near)."""
-    d = sample.dimension
-    z = sample.x[:, d - 1]
-    top = np.nonzero(np.isclose(z, z.max(), rtol=0.0, atol=1e-9 * sample.spacing))[0]
-    h = sample.x[top, :d - 1]
+def top_disc(problem) -> int:
+    """The middle particle of the top row of free particles (layer in 3-D): of the particles with a free
+    component at the greatest height, the one nearest their mean horizontal position (the lower index of two
+    equally near). Under walls the sample's own top row is a wall, so this is the top row of inner discs."""
+    s = problem.sample
+    d = s.dimension
+    free = np.nonzero((problem.disc_dof >= 0).any(axis=1))[0]
+    if free.size == 0:
+        raise InputError(f"bc = {problem.bc.name!r} leaves no free particle in {s.label}: no disc can be loaded")
+    z = s.x[free, d - 1]
+    top = free[np.isclose(z, z.max(), rtol=0.0, atol=1e-9 * s.spacing)]
+    h = s.x[top, :d - 1]
     dist = np.linalg.norm(h - h.mean(axis=0), axis=1)
-    return int(top[np.argmin(np.round(dist / sample.spacing, 9))])
+    return int(top[np.argmin(np.round(dist / s.spacing, 9))])
 
 
 def resolve_disc(problem, disc) -> int:
@@ -27,7 +32,7 @@ def resolve_disc(problem, disc) -> int:
     if isinstance(disc, str):
         if disc != "top":
             raise InputError(f"disc = {disc!r} is not an index or 'top': give an integer 0 … {n - 1}, or 'top'")
-        return top_disc(problem.sample)
+        return top_disc(problem)
     if isinstance(disc, (bool, np.bool_)) or not isinstance(disc, (int, np.integer)):
         raise InputError(f"disc = {disc!r} is not an index: give an integer 0 … {n - 1}, or 'top'")
     if not 0 <= int(disc) < n:
