@@ -27,6 +27,7 @@ nav:
       - Run a campaign (local or Dask): campaigns.md
       - Reproduce the paper: howto/reproduce.md
       - "Reproduction: results and timings": reproduction.md
+      - Response to a point force: howto/response.md
       - Plot from Python: howto/plotting.md
       - Export to ParaView: howto/paraview.md
   - Benchmarks: benchmarks.md

@@ -107,7 +107,7 @@ def test_theory_has_the_sections_the_code_cites():
                 "Boundary conditions", "Which loads can be carried", "The certificate",
                 "Identities that hold sample by sample", "Pitfalls", "The paper's method: viscous dynamics",
                 "Beyond the paper", "Any contact network", "The FCC model", "Elastic contacts", "Load paths",
-                "When the answer is not unique"}
+                "When the answer is not unique", "Response to a point force"}
     sections = theory_sections()
     assert expected <= sections, f"docs/theory.md lacks {sorted(expected - sections)}"
     assert not [s for s in sections if "(" in s], "section names carry no parenthetical: put it in the text"

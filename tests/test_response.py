@@ -171,6 +171,7 @@ def test_peaks_widths_and_fits_on_known_profiles():
     assert b == pytest.approx(0.5, abs=1e-12) and c == pytest.approx(3.0, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_cli_response_writes_files_summary_figures_and_report(tmp_path, capsys):
     out = tmp_path / "resp"
     args = ["response", "--bc", "pile", "--hexagon", "6", "--seed", "3", "--alpha", "0.01", "--disc", "top",
@@ -194,3 +195,26 @@ def test_cli_response_writes_files_summary_figures_and_report(tmp_path, capsys):
     assert main(["response", "--bc", "pile", "--hexagon", "6", "--force", "0,x", "--samples", "1", "--out",
                  str(tmp_path / "bad")]) == 2
     assert "--force '0,x' is not numbers" in capsys.readouterr().err
+
+
+def test_top_is_the_top_row_of_free_discs_and_walls_carry_the_force():
+    sol = fc.solve(fc.assemble(fc.hexagon(6, alpha=0.01, seed=2), "walls"))
+    p = sol.problem
+    t = top_disc(p)
+    free = (p.disc_dof >= 0).all(axis=1)
+    assert free[t] and p.sample.x[t, 1] == pytest.approx(p.sample.x[free, 1].max())
+    assert abs(p.sample.x[t, 0] - p.sample.x[free & np.isclose(p.sample.x[:, 1], p.sample.x[t, 1]), 0].mean()) <= 0.5
+    r = response(sol, "top", (0.0, -1.0), finite=True, scale=1e-3)
+    # stress-controlled walls: the wall discs together take the force (the strain keeps the stress)
+    np.testing.assert_allclose(r.transmitted.sum(axis=0) / 1e-3, [0.0, -1.0], atol=1e-5)
+
+
+def test_pile_boundary_names():
+    from forcechain.greens.ensemble import pile_boundary
+    assert pile_boundary("walls").name == "walls"
+    assert pile_boundary("pressure").name == pile_boundary("pile").name == "pile"
+    assert pile_boundary("box").name == "box"
+    with pytest.raises(InputError, match="--bc 'periodic' is not a pile's boundary"):
+        pile_boundary("periodic")
+    with pytest.raises(InputError, match="bc = 'pile' needs a lattice block"):
+        fc.assemble(fc.make_packing([[0.0, 0.0], [1.0, 0.0]], [1.0, 1.0]), "pile")

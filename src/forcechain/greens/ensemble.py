@@ -45,6 +45,10 @@ PILE_BCS = {"walls": "the paper's rigid walls (the bottom row is the floor; stre
 SMOOTH = np.array([0.25, 0.5, 0.25])
 
 
+#: A peak of the mean profile counts when it stands this many standard errors (of the smoothed mean) above 0.
+PEAK_Z = 3.0
+
+
 def pile_boundary(name: str):
     """The boundary condition of ``--bc name`` for a pile (:data:`PILE_BCS`)."""
     if name == "walls":
@@ -227,6 +231,7 @@ def _accumulate(acc, res: dict) -> dict:
         raise InputError("the samples of a response study differ in geometry: give one size")
     acc["sum"] += grid
     acc["sum2"] += grid ** 2
+    acc.setdefault("yy", []).append(grid[:, :, 1].astype(np.float32))
     acc["floor_sum"] += fy
     acc["floor_sum2"] += fy ** 2
     acc["n"] += 1
@@ -249,6 +254,7 @@ def aggregate(acc: dict, spec: ResponseSpec, force) -> dict:
     n = acc["n"]
     mean, sem = _mean_sem(acc["sum"], acc["sum2"], n)
     acc["mean"], acc["sem"] = mean, sem
+    median = np.median(np.stack(acc["yy"]), axis=0).astype(np.float64)
     fmean, fsem = _mean_sem(acc["floor_sum"], acc["floor_sum2"], n)
     xs, zs = acc["offsets"], acc["depths"]
     depths = list(spec.depths) or default_depths(int(zs[-1]))
@@ -256,11 +262,17 @@ def aggregate(acc: dict, spec: ResponseSpec, force) -> dict:
     for z in zs:
         y = mean[z - 1, :, 1]
         ys = np.convolve(y, SMOOTH, mode="same")  # peaks of the mean over one a: a single bond's cell is no peak
-        idx, hw = peaks(xs, ys)
+        es = np.sqrt(np.convolve(sem[z - 1, :, 1] ** 2, SMOOTH ** 2, mode="same"))
+        idx, hw = peaks(xs, ys, noise=es, z=PEAK_Z)
         tot, mu, sd = moments(xs, y)
+        w = np.abs(y)
+        near_ray = np.abs(np.abs(xs) - ray_offset(z)) <= 1.0
+        near_axis = np.abs(xs) <= 1.0
         rows.append({"depth": int(z), "total": tot * BIN, "std": sd, "n_peaks": int(idx.size),
                      "peak_offsets": xs[idx].tolist(), "peak_heights": ys[idx].tolist(), "peak_half_widths": hw.tolist(),
-                     "center": float(y[np.argmin(np.abs(xs))]) if xs.size else float("nan")})
+                     "center": float(y[np.argmin(np.abs(xs))]) if xs.size else float("nan"),
+                     "ray_weight": float(w[near_ray].sum() / w.sum()) if w.sum() > 0 else float("nan"),
+                     "ray_signed": float(y[near_ray].sum() * BIN), "axis_signed": float(y[near_axis].sum() * BIN)})
     acc["rows"] = rows
     side = [(r["depth"], max(r["peak_offsets"], key=abs), r) for r in rows if r["n_peaks"]]
     outer = np.array([[d, abs(o)] for d, o, _ in side]) if side else np.zeros((0, 2))
@@ -286,9 +298,10 @@ def aggregate(acc: dict, spec: ResponseSpec, force) -> dict:
         "solve_seconds_median": float(np.median(acc["solve_seconds"])),
         "floor": {"offset": acc["floor_x"].tolist(), "mean": fmean.tolist(), "sem": fsem.tolist(),
                   "total_mean": float(np.mean(acc["floor_total"])),
-                  "total_min": float(np.min(acc["floor_total"])), "total_max": float(np.max(acc["floor_total"]))},
+                  "total_min": float(np.min(acc["floor_total"])), "total_max": float(np.max(acc["floor_total"])),
+                  "total_median": float(np.median(acc["floor_total"]))},
         "profiles": [{"depth": int(z), "offset": xs.tolist(), "sigma_yy": mean[z - 1, :, 1].tolist(),
-                      "sem": sem[z - 1, :, 1].tolist()} for z in depths if 1 <= z <= zs[-1]],
+                      "sem": sem[z - 1, :, 1].tolist(), "median": median[z - 1].tolist()} for z in depths if 1 <= z <= zs[-1]],
         "depth_rows": rows,
         "fits": {k: {"exponent": v[0], "prefactor": v[1]} for k, v in fits.items()},
         "peak_angle_deg": {"median": float(np.median(angle)) if angle.size else float("nan"),

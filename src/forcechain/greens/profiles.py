@@ -59,10 +59,11 @@ def floor_profile(x, spacing: float, floor, transmitted, disc: int):
     return off[order], -np.asarray(transmitted)[idx[order], x.shape[1] - 1]
 
 
-def peaks(x, y, *, rel: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
+def peaks(x, y, *, rel: float = 0.2, noise=None, z: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
     """(indices, half widths): the local maxima of a profile y(x) on a uniform grid that reach ``rel`` of its
-    maximum (a plateau counts once, at its middle; ``scipy.signal.find_peaks``) and the half width at half
-    height of each (``peak_widths``, in the units of x); empty for a profile without a positive maximum."""
+    maximum (a plateau counts once, at its middle; ``scipy.signal.find_peaks``) and, given ``noise`` (the
+    standard error of each point), stand ``z`` standard errors above zero; and the half width at half height
+    of each (``peak_widths``, in the units of x). Empty for a profile without a positive maximum."""
     from scipy.signal import find_peaks, peak_widths
     y = np.nan_to_num(np.asarray(y, dtype=np.float64))
     if y.size < 3 or not y.max() > 0:
@@ -70,6 +71,8 @@ def peaks(x, y, *, rel: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
     low = [min(float(y.min()), 0.0) - 1.0]  # a maximum at an end of the profile counts
     idx, _ = find_peaks(np.concatenate([low, y, low]), height=rel * y.max())
     idx = idx - 1
+    if noise is not None:
+        idx = idx[y[idx] > z * np.nan_to_num(np.asarray(noise, dtype=np.float64))[idx]]
     if idx.size == 0:
         return idx, np.zeros(0)
     dx = float(x[1] - x[0]) if len(x) > 1 else 1.0

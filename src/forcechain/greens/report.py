@@ -30,12 +30,16 @@ def report_text(summary: dict) -> str:
     two = sum(k == 2 for k in npk)
     many = sum(k > 2 for k in npk)
     one = sum(k == 1 for k in npk)
+    none = sum(k == 0 for k in npk)
     angle = summary["peak_angle_deg"]["median"]
     sd_b = fits["std_vs_depth"]["exponent"]
     pk_b = fits["outer_peak_offset_vs_depth"]["exponent"]
     hw_b = fits["outer_half_width_vs_depth"]["exponent"]
     h_b = fits["max_height_vs_depth"]["exponent"]
     c_b = fits["center_vs_depth"]["exponent"]
+    pick = [r for r in rows if r["depth"] in {p["depth"] for p in summary["profiles"]} and r["depth"] >= 4]
+    rays = ", ".join(f"{r['ray_weight']:.2f} (z={r['depth']})" for r in pick)
+    ray_f = ", ".join(f"{r['ray_signed']:+.2f}/{r['axis_signed']:+.2f}" for r in pick)
     lines = [
         "# Response to a point force: report", "",
         f"{geom}, bc `{spec['bc']}`, α = {spec['alpha']:g}, stress {tuple(spec['stress'])}, force "
@@ -46,13 +50,16 @@ def report_text(summary: dict) -> str:
         f"{_fmt(summary['residual_max'], 2)}. Active contacts {summary['n_active_mean']:.0f} of {summary['n_dof']} "
         "degrees of freedom (mean).",
         f"Floor: the extra vertical load on the floor sums to {summary['floor']['total_mean']:.4f} per unit force "
-        f"(range {summary['floor']['total_min']:.4f} … {summary['floor']['total_max']:.4f}).", "",
+        f"(median {summary['floor']['total_median']:.4f}, range {summary['floor']['total_min']:.4f} … "
+        f"{summary['floor']['total_max']:.4f}).", "",
         "## Point by point", "",
         "| point | anchor (rigid frictionless, hexagonal / isostatic) | this ensemble |", "|---|---|---|",
         f"| number of peaks | two sharp peaks (Ostojic & Panja), rays (Head et al.) | at depth ≥ 4: {two} of "
-        f"{len(deep)} depths with two peaks, {one} with one, {many} with more |",
+        f"{len(deep)} depths with two peaks, {one} with one, {many} with more, {none} with none (peaks of the mean ≥ 20% of its "
+        f"maximum and ≥ 3 standard errors) |",
         f"| their direction | the two downward lattice directions (60° below the horizontal) | outer peaks at a "
-        f"median {_fmt(angle)}° below the horizontal; offset ∝ depth^{_fmt(pk_b)} |",
+        f"median {_fmt(angle)}° below the horizontal; offset ∝ depth^{_fmt(pk_b)}; share of the absolute Δσ_yy within ±1 a "
+        f"of the rays: {rays}; vertical force carried there / within ±1 a of the axis: {ray_f} |",
         f"| width scaling | peaks sharp; elastic: one peak of width ∝ depth | std of the profile ∝ depth^"
         f"{_fmt(sd_b)}; outer peak's half width ∝ depth^{_fmt(hw_b)} |",
         f"| amplitude decay | the peaks weaken with depth, a central maximum grows | highest peak ∝ depth^"
