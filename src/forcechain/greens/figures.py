@@ -67,7 +67,7 @@ def draw_figures(summary: dict, acc: dict, out) -> list[str]:
     a1.set_xlabel("peak offset (a)")
     a1.set_ylabel("depth (rows)")
     a1.legend(fontsize=8)
-    a1.set_title("peak positions (≥ 20% of the profile's maximum)", fontsize=9)
+    a1.set_title("peaks of the mean (≥ 20% of its maximum, ≥ 3 standard errors)", fontsize=9)
     sd = np.array([r["std"] for r in rows])
     a2.loglog(zz, sd, "o-", ms=3, label="std of the profile")
     hw = [(r["depth"], max(zip(r["peak_offsets"], r["peak_half_widths"]), key=lambda t: abs(t[0]))[1])
