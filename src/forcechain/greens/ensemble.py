@@ -21,7 +21,7 @@ import h5py
 import numpy as np
 
 from ..boundary import PileBoundary, RigidWalls
-from ..errors import CornerStrutWarning, InputError
+from ..errors import CertificateError, CornerStrutWarning, InputError
 from ..io import to_json, write_solution
 from ..lattice import hexagon, rectangle
 from ..problem import assemble
@@ -94,7 +94,7 @@ def respond_sample(spec: ResponseSpec, i: int) -> dict:
         problem = assemble(sample, pile_boundary(spec.bc), spec.stress)
     sol = solve(problem, method=spec.method, progress=False)
     if not sol.success:
-        raise RuntimeError(f"sample {i} (seed {spec.seed + i}) is not certified: {sol.message}")
+        raise CertificateError(f"sample {i} (seed {spec.seed + i}) is not certified: {sol.message}")
     disc = resolve_disc(problem, spec.disc)
     force = _check_forces(spec.force, 1, 2)[0]
     with LinearResponse.from_solution(sol) as op:

@@ -28,6 +28,10 @@ __all__ = ["RESPONSE_TOL", "LinearResponse", "response"]
 #: moment arm, docs/theory.md, "Response to a point force").
 RESPONSE_TOL = 1e-10
 
+#: Loads whose first residual exceeds this are not refined: the network cannot carry them (a mechanism leaves a
+#: residual of the order of the load), and refining them would only repeat the blocked solve.
+REFINE_MAX = 1e-4
+
 
 class LinearResponse:
     """The linear response of one active network: one factorisation, any number of loads.
@@ -189,15 +193,16 @@ class LinearResponse:
         rhs[:m] = self.w[:, None] * Fg
         sol = self._solve(rhs)
         res = self._residual(sol[m:], Fg, unit)
-        for _ in range(3):  # iterative refinement on the bordered system's true residual
-            if res.max() <= 1e-3 * self.tol:
+        for _ in range(3):  # iterative refinement on the bordered system's true residual, of the loads that need it
+            todo = np.nonzero((res > 1e-3 * self.tol) & (res <= REFINE_MAX))[0]  # a mechanism's residual is O(1)
+            if todo.size == 0:
                 break
-            trial = sol + self._solve(rhs - self.K @ sol)
-            tres = self._residual(trial[m:], Fg, unit)
-            better = tres < res
+            trial = sol[:, todo] + self._solve(rhs[:, todo] - self.K @ sol[:, todo])
+            tres = self._residual(trial[m:], Fg[:, todo], unit[todo])
+            better = tres < res[todo]
             if not better.any():
                 break
-            sol[:, better], res[better] = trial[:, better], tres[better]
+            sol[:, todo[better]], res[todo[better]] = trial[:, better], tres[better]
         carried = res <= self.tol
         if strict and not carried.all():
             j = int(np.argmin(carried))
