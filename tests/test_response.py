@@ -101,6 +101,11 @@ def test_linear_response_is_the_small_scale_limit_of_the_re_solve(pile):
         assert fin.rearranged == 0 and fin.valid
         np.testing.assert_allclose(fin.force / s, lin.force, atol=1e-7 / s * 1e-4 + 1e-6)
         np.testing.assert_allclose(fin.transmitted.sum(axis=0) / s, [0.0, -1.0], atol=1e-6)
+    # exact, not only to first order, up to the opening scale: the same network, forces f + s Δf
+    s = 0.5 * lin.opening_scale
+    fin = response(pile, "top", (0.0, -1.0), finite=True, scale=s)
+    assert fin.rearranged == 0
+    np.testing.assert_allclose(fin.force, s * lin.force, atol=1e-8)
 
 
 def test_a_large_force_rearranges_the_network(pile):

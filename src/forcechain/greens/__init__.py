@@ -6,7 +6,8 @@ point force").
 * :mod:`.finite` — :func:`finite_response`: the LP re-solved with the force added, the contacts that rearranged;
 * :mod:`.pile` — the loaded disc (``"top"``), the floor, depths and offsets;
 * :mod:`.profiles` — ensemble profiles, peaks, widths and their fits (pure functions);
-* :mod:`.ensemble` — ``forcechain response``: samples of a pile, files, summary, figures and report.
+* :mod:`.ensemble` — ``forcechain response``: samples of a pile, files (resumable), summary;
+* :mod:`.figures`, :mod:`.report` — its figures and its report against the published anchors.
 """
 from .finite import finite_response, with_point_load
 from .linear import RESPONSE_TOL, LinearResponse, response
