@@ -183,7 +183,7 @@ def test_cli_response_writes_files_summary_figures_and_report(tmp_path, capsys):
             "--force", "0,-1", "--samples", "2", "--out", str(out), "--no-progress"]
     assert main(args) == 0
     names = sorted(f.name for f in out.iterdir())
-    assert names == ["field.png", "floor.png", "peaks.png", "profiles.png", "report.md", "sample_000.h5",
+    assert names == ["field.h5", "field.png", "floor.png", "peaks.png", "profiles.png", "report.md", "sample_000.h5",
                      "sample_001.h5", "summary.json"]
     summ = json.loads((out / "summary.json").read_text())
     assert summ["samples"] == 2 and summ["seeds"] == [3, 4]
@@ -194,6 +194,10 @@ def test_cli_response_writes_files_summary_figures_and_report(tmp_path, capsys):
     with h5py.File(out / "sample_000.h5") as h:
         assert h["response/force"].shape == h["contacts/force"].shape
         assert str(h["response"].attrs["mode"]) in ("linear", "finite")
+    with h5py.File(out / "field.h5") as h:
+        # the mean field's rows integrate to the whole force, depth by depth (a pile: only the floor holds it)
+        np.testing.assert_allclose(h["mean"][:, :, 1].sum(axis=1) * 0.5, 1.0, atol=1e-9)
+        assert h["floor_mean"][()].sum() == pytest.approx(1.0, abs=1e-9)
     assert main(args) == 0  # a second run reads the samples back
     assert json.loads((out / "summary.json").read_text())["reused_files"] == 2
     capsys.readouterr()

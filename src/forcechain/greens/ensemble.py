@@ -6,7 +6,8 @@ certify, then the response to ``force`` on ``disc``: linear on the active networ
 else finite (the LP re-solved with ``scale·force`` added, divided by ``scale``: the response per unit force of
 the LP, whose active set rearranges). Each sample's solution and response go to ``sample_NNN.h5``; the
 ensemble means (the floor's vertical load per floor disc, the coarse-grained Δσ(x) below the point, profiles at
-several depths, their peaks and widths) go to ``summary.json``, the figures and ``report.md``.
+several depths, their peaks and widths) go to ``summary.json``, ``field.h5`` (the whole mean field), the
+figures and ``report.md``.
 """
 from __future__ import annotations
 
@@ -162,6 +163,22 @@ def _read(path: Path, spec: ResponseSpec) -> dict | None:
     return arr
 
 
+def _write_field(path: Path, acc: dict, spec: ResponseSpec) -> Path:
+    """The ensemble's coarse-grained field: mean and standard error of Δσ (σxx, σyy, σxy) per cell, the median
+    of Δσ_yy, the cells' offsets and depths, and the floor's mean load per disc."""
+    with h5py.File(path, "w") as h:
+        h["offsets"], h["depths"] = acc["offsets"], acc["depths"]
+        h["mean"], h["sem"] = acc["mean"], acc["sem"]
+        h["median_yy"] = np.median(np.stack(acc["yy"]), axis=0)
+        h["floor_offsets"], h["floor_mean"] = acc["floor_x"], acc["floor_sum"] / acc["n"]
+        h.attrs["spec"] = to_json(asdict(spec))
+        h.attrs["samples"] = acc["n"]
+        h.attrs["cells"] = "one row (√3 a/2) high, a/2 wide; depth z: the mid-row line z − ½ rows below the point"
+        for k, v in provenance().items():
+            h.attrs[k] = v
+    return path
+
+
 def default_depths(max_depth: int) -> list[int]:
     """Profiles at depths 2, 4, 8, … below the point, and the deepest row above the floor."""
     out, d = [], 2
@@ -202,6 +219,7 @@ def run_response(spec: ResponseSpec, out, *, progress: bool = True) -> dict:
     if bar is not None:
         bar.close()
     summary = aggregate(acc, spec, force)
+    _write_field(out / "field.h5", acc, spec)
     summary["reused_files"] = reused
     summary["seconds"] = time.perf_counter() - t0
     summary["provenance"] = provenance()
