@@ -35,6 +35,7 @@ ALLOWED = {
     "plotting": _CORE | {"io", "analysis"},
     "reproduce": _CORE | {"io", "analysis", "campaign", "plotting", "export"} | _SOLVERS,
     "studies": _CORE | {"io", "analysis", "campaign", "plotting", "reproduce"} | _SOLVERS,
+    "greens": _CORE | {"io", "analysis"} | _SOLVERS,
 }
 
 
