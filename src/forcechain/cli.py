@@ -196,7 +196,7 @@ def make_parser() -> argparse.ArgumentParser:
     cs.set_defaults(func=cmd_campaign_status)
 
     r = sub.add_parser("reproduce", help="recompute the paper's results and figures 1-7", description="Run the campaigns the paper needs and write report.html, report.md, fig1-7.png and summary.json.")
-    r.add_argument("--scale", choices=["quick", "default", "paper"], default="default", help="sizes and sample counts (default: default)")
+    r.add_argument("--scale", choices=["quick", "default", "paper", "large"], default="default", help="sizes and sample counts (default: default; docs/reproduction.md, \"Scales\")")
     r.add_argument("--out", default="reproduce_out", metavar="DIR", help="output directory (default reproduce_out)")
     r.add_argument("--workers", type=int, default=None, metavar="N")
     r.add_argument("--scheduler", default=None, metavar="ADDRESS")

@@ -17,9 +17,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
 
 from ..errors import InputError, SolverError
-from .scales import campaign_specs, get_scale
+from .scales import campaign_specs, family, get_scale
 
 if TYPE_CHECKING:
     from ..io import SolutionArrays
@@ -93,7 +94,8 @@ def read_sample(path) -> StoredSample:
 
 @dataclass(frozen=True)
 class Campaigns:
-    """The finished samples of each campaign (name → summary DataFrame, absolute paths) and the unfinished counts."""
+    """The finished samples of each campaign (name → summary DataFrame, absolute paths) and the unfinished counts
+    (by store: a family run as one campaign per sample count has a store for each)."""
 
     frames: dict
     unfinished: dict = field(default_factory=dict)
@@ -155,7 +157,9 @@ def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) ->
                   f"finish (see {store}/failures); rerun to retry them", file=sys.stderr)
         df = df.copy()
         df["path"] = [str(p if os.path.isabs(str(p)) else store / str(p)) for p in df["path"]]
-        frames[name] = df
+        frames.setdefault(family(name), []).append(df)
+    # a family run as one campaign per sample count is analysed as one table
+    frames = {k: v[0] if len(v) == 1 else pd.concat(v, ignore_index=True) for k, v in frames.items()}
     return Campaigns(frames, missing)
 
 

@@ -19,6 +19,7 @@ def build_summary(res: Results, *, out, unfinished: dict | None = None, timing: 
     out = Path(out)
     sc = res.scale
     Q = quantities(res)
+    specs = campaign_specs(sc)
     return {
         "scale": sc.as_dict(),
         "quantities": Q,
@@ -26,8 +27,8 @@ def build_summary(res: Results, *, out, unfinished: dict | None = None, timing: 
         "solve_seconds": res.solve_seconds,
         "methods": list(res.methods),
         "timing_seconds": dict(timing or {}),
-        "campaigns": dict(campaign_specs(sc)),
-        "stores": {k: str(out / "store" / k) for k in res.counts["by_campaign"]},
+        "campaigns": dict(specs),
+        "stores": {k: str(out / "store" / k) for k in specs},
         "figures": {k: str(Path(v).name) for k, v in (figures or {}).items()},
         "provenance": provenance(),
         "notes": notes(Q, sc.as_dict()),
