@@ -119,6 +119,14 @@ def force_density(forces, *, unit: float = 1.0, bins=60, range=None, norm: float
     return _density_from_counts(counts, edges, n, unit)
 
 
+def density_from_counts(counts, edges, n: float, unit: float = 1.0) -> ForceDensity:
+    """The :class:`ForceDensity` of histogram ``counts`` on ``edges`` (in units of ``unit``) normalised by ``n``
+    forces (those outside the bins included), as :func:`force_density` gives for the forces binned."""
+    if not n > 0:
+        raise InputError(f"n = {n!r} forces: a density needs at least one")
+    return _density_from_counts(np.asarray(counts), np.asarray(edges, dtype=np.float64), float(n), float(unit))
+
+
 def _density_from_counts(counts, edges, n: float, unit: float) -> ForceDensity:
     """The :class:`ForceDensity` of histogram ``counts`` on ``edges`` normalised by ``n`` forces."""
     width = np.diff(edges)
@@ -483,6 +491,32 @@ def bootstrap_tail(forces_per_sample, *, unit: float = 1.0, bins=60, range=None,
     if S < 2:
         raise InputError(f"forces_per_sample holds {S} sample(s): the bootstrap resamples whole samples "
                          "and needs at least 2 (better ≥ 4); use fit_tail's own errors instead")
+    allf = np.concatenate(samples)
+    if allf.size == 0:
+        raise InputError("no forces to histogram: every sample is empty")
+    edges = np.histogram_bin_edges(allf, bins=bins, range=range)
+    H = np.stack([np.histogram(f, bins=edges)[0] for f in samples]).astype(np.float64)  # (S, K)
+    N = np.array([f.size for f in samples], dtype=np.float64)
+    return bootstrap_tail_counts(H, N, edges, unit=unit, fmin=fmin, min_count=min_count, exponent=exponent,
+                                 n_boot=n_boot, seed=seed, strata=strata)
+
+
+def bootstrap_tail_counts(counts, n_forces, edges, *, unit: float = 1.0, fmin: float = 2.0, min_count: int = 5,
+                          exponent: float | None = None, n_boot: int = 200, seed=None, strata=None) -> TailBootstrap:
+    """:func:`bootstrap_tail` from per-sample histograms: ``counts`` (S, K) on ``edges`` (K + 1, in the
+    density's unit), ``n_forces`` (S,) the forces of each sample (the normalisation, those outside the bins
+    included). Lets an ensemble be binned once, sample by sample, without holding its forces."""
+    _check_tail_args(fmin, exponent)
+    H = np.asarray(counts, dtype=np.float64)
+    N = np.asarray(n_forces, dtype=np.float64).ravel()
+    edges = np.asarray(edges, dtype=np.float64)
+    if H.ndim != 2 or H.shape[0] != N.size or H.shape[1] != edges.size - 1:
+        raise InputError(f"counts {H.shape}, n_forces ({N.size},) and edges ({edges.size},) do not match: "
+                         "give one histogram row and one force count per sample, and K + 1 edges for K bins")
+    S = H.shape[0]
+    if S < 2:
+        raise InputError(f"counts hold {S} sample(s): the bootstrap resamples whole samples "
+                         "and needs at least 2 (better ≥ 4); use fit_tail's own errors instead")
     if int(n_boot) != n_boot or n_boot < 2:
         raise InputError(f"n_boot = {n_boot!r} must be an integer ≥ 2 (200 gives errors to about 5 %)")
     strata = ["all"] * S if strata is None else [str(v) for v in strata]
@@ -494,12 +528,6 @@ def bootstrap_tail(forces_per_sample, *, unit: float = 1.0, bins=60, range=None,
     if sizes.min() < 2:
         raise InputError(f"stratum {names[int(np.argmin(sizes))]!r} has {int(sizes.min())} sample: the bootstrap "
                          "cannot resample it; give it more samples or merge it with another stratum")
-    allf = np.concatenate(samples)
-    if allf.size == 0:
-        raise InputError("no forces to histogram: every sample is empty")
-    edges = np.histogram_bin_edges(allf, bins=bins, range=range)
-    H = np.stack([np.histogram(f, bins=edges)[0] for f in samples]).astype(np.float64)  # (S, K)
-    N = np.array([f.size for f in samples], dtype=np.float64)
     pooled = _density_from_counts(H.sum(axis=0).astype(np.int64), edges, float(N.sum()), unit)
     fit = fit_tail(pooled, fmin=fmin, min_count=min_count, exponent=exponent)
     # resampling multiplicities (n_boot, S), drawn stratum by stratum

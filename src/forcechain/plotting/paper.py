@@ -13,8 +13,9 @@ attributes will do) — and returns a matplotlib Figure:
   ``DisturbanceAttenuation`` or None, ``WallDepth``).
 
 :func:`write_all` draws them from one ``Results`` and saves ``OUT/fig1.png`` …
-``fig7.png``, ``figS1.png`` (the three RVE procedures) and ``figS2.png`` (λ/α
-against 1/p). The building blocks are those of :mod:`forcechain.plotting.core`;
+``fig7.png``, ``figS1.png`` (the three RVE procedures), ``figS2.png`` (λ/α
+against 1/p) and ``figS3.png`` (N*/N of the hexagons' bulk interiors). The
+building blocks are those of :mod:`forcechain.plotting.core`;
 matplotlib is imported when a function runs (Agg backend), never by the package.
 """
 from __future__ import annotations
@@ -50,16 +51,24 @@ def fig1(scale):
     return fig
 
 
-def _finite_size_panel(ax, fsr, ylabel, paper=None):
+def _finite_size_panel(ax, fsr, ylabel, paper=None, size_col="size"):
+    """One BC's points, the fit its limit uses (sizes it leaves out drawn faint), and the combined limit."""
     from .core import plot_finite_size
     t = fsr.table
     for bc, tb in t.groupby("bc"):
         lim = fsr.limits[bc]
         st = dict(BC_STYLE.get(bc, {"marker": "o", "label": bc}))
         st["label"] = f"{st['label']}: {lim.value:.4f} ± {lim.err:.4f} ({lim.method})"
-        fit = (lim.fit.intercept, lim.fit.slope) if lim.method == "linear" else (lim.value, 0.0)
-        plot_finite_size(tb["x"], tb["mean"], yerr=tb["std"].fillna(0.0), fit=fit, ax=ax, color=BC_COLOR.get(bc),
-                         **st)
+        if lim.method in ("linear", "plateau"):
+            fit = (lim.fit.intercept, lim.fit.slope) if lim.method == "linear" else (lim.value, 0.0)
+        else:  # a higher order chosen by the data: the fitted polynomial itself
+            fit = lim.fit
+        used = tb[size_col].isin(list(lim.sizes)).to_numpy()
+        plot_finite_size(tb["x"][used], tb["mean"][used], yerr=tb["std"].fillna(0.0)[used], fit=fit, ax=ax,
+                         color=BC_COLOR.get(bc), **st)
+        if not used.all():  # sizes the limit leaves out (below the periodic minimum, inside the layer cut)
+            ax.errorbar(tb["x"][~used], tb["mean"][~used], yerr=tb["std"].fillna(0.0)[~used], fmt=st.get("marker", "o"),
+                        mfc="none", color=BC_COLOR.get(bc), alpha=0.4, capsize=2, ls="none")
     c = fsr.combined
     ax.errorbar([0.0], [c.value], yerr=[c.err], fmt="D", color="C2", ms=6, capsize=3,
                 label=f"combined n → ∞: {c.value:.4f} ± {c.err:.4f}")
@@ -86,6 +95,21 @@ def figS2(isotropic_strain):
     fig, ax = plt.subplots(figsize=(6, 4.5))
     _finite_size_panel(ax, isotropic_strain.limits, "λ/α = (ε11 + ε22)/2α", published.LAMBDA_OVER_ALPHA.pair)
     ax.set_title("isotropic strain λ/α against 1/p", fontsize=9)
+    return fig
+
+
+def figS3(active_fraction):
+    """N*/N of the hexagons' bulk interiors (contacts deeper than the cut) against 1/p beside the periodic cells,
+    with each BC's fit and the joint limit (an ActiveFraction's ``interior``); None when it was not measured."""
+    b = active_fraction.interior
+    if b is None:
+        return None
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    _finite_size_panel(ax, b.limits, "N*/N of the interior", published.ACTIVE_FRACTION.pair)
+    cuts = ", ".join(f"{bc} {c:.3g}a" for bc, c in b.cut.items())
+    ax.set_title(f"N*/N of the hexagons' bulk interiors\n(contacts deeper than {b.depths:g} boundary-layer depths: {cuts})",
+                 fontsize=9)
     return fig
 
 
@@ -305,6 +329,7 @@ FIGURES = {
     "fig7": lambda res: fig7(res.fig7),
     "figS1": lambda res: figS1(res.stress_correlation, res.disturbance, res.wall_depth),
     "figS2": lambda res: figS2(res.isotropic_strain),
+    "figS3": lambda res: figS3(res.active_fraction),
 }
 
 
@@ -315,6 +340,8 @@ def write_all(res, out, *, dpi: int = 110) -> dict:
     paths = {}
     for name, draw in FIGURES.items():
         fig = draw(res)
+        if fig is None:  # nothing to draw at this scale
+            continue
         p = out / f"{name}.png"
         fig.savefig(p, dpi=dpi)
         plt.close(fig)

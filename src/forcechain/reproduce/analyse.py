@@ -1,5 +1,13 @@
-"""Every analysis of the paper on the stored campaigns: reads the samples each result needs, calls its function."""
+"""Every analysis of the paper on the stored campaigns: reads each sample file once, calls each result's function.
+
+Two passes read the isotropic samples — every hexagon (rows of contacts by depth for the bulk interior; the
+largest size's wall profile and forces), then every periodic cell (disc areas for Φ and k; the largest
+size's forces and stress correlation) — keeping of each file only what the analyses need, so that the
+``large`` scale's ensembles (10⁷ forces) are never held at once. The biaxial samples are read as needed.
+"""
 from __future__ import annotations
+
+import sys
 
 import numpy as np
 import pandas as pd
@@ -11,63 +19,85 @@ from .results import Results, WallDepth
 from .run import Campaigns, read_sample
 from .scales import get_scale
 
-
-class _Reader:
-    """:func:`read_sample` with a cache for the files several analyses read (others are read once, not kept)."""
-
-    def __init__(self):
-        self._kept = {}
-
-    def __call__(self, path, keep: bool = False):
-        if path in self._kept:
-            return self._kept[path]
-        d = read_sample(path)
-        if keep:
-            self._kept[path] = d
-        return d
+BOUNDED = ("walls", "pressure")
 
 
-def _largest(df: pd.DataFrame) -> pd.DataFrame:
-    return df[df["size"] == df["size"].max()]
+def _bar(total: int, desc: str, progress: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, disable=not progress, file=sys.stderr, leave=False)
 
 
-def _force_samples(by_bc: dict, read) -> tuple[dict, dict]:
-    """BC → per-sample (active forces / aP, their distances from the boundary) of its largest size; BC → size."""
-    samples, sizes = {}, {}
-    for bc, dfb in by_bc.items():
-        big = _largest(dfb)
-        sizes[bc] = str(big["size_label"].iloc[0]) if "size_label" in big else float(big["size"].iloc[0])
-        rows = [read(p, keep=True) for p in big["path"]]
-        samples[bc] = [(d.force[d.active] / d.unit, d.dist[d.active]) for d in rows]
-    return samples, sizes
+def _force_entry(d, sc):
+    """What fig. 3 keeps of one sample: its active forces / aP and their depths, or their histograms (binned)."""
+    f, dist = d.force[d.active] / d.unit, d.dist[d.active]
+    if sc.force_bins is None:
+        return f, dist
+    fmax, bins = sc.force_bins
+    return distribution.bin_sample(f, dist, np.linspace(0.0, float(fmax), int(bins) + 1), sc.boundary_layer)
 
 
-def _wall_depth(hexdf: pd.DataFrame, read) -> WallDepth:
+def _hexagon_pass(hexdf: pd.DataFrame, sc, progress: bool):
+    """One read of every hexagon: path → row counts; per BC, the largest size's (depths, active, f/aP) for the
+    wall profile and its force entries."""
+    counts, wall, forces = {}, {bc: [] for bc in BOUNDED}, {bc: [] for bc in BOUNDED}
+    largest = {bc: hexdf.loc[hexdf["bc"] == bc, "size"].max() for bc in BOUNDED}
+    bar = _bar(len(hexdf), "reading hexagons", progress)
+    for _, row in hexdf.iterrows():
+        d = read_sample(row["path"])
+        counts[row["path"]] = isotropic.row_counts(d.dist, d.active)
+        if row["size"] == largest[row["bc"]]:
+            wall[row["bc"]].append((d.dist, d.active, d.force / d.unit))
+            forces[row["bc"]].append(_force_entry(d, sc))
+        bar.update()
+    bar.close()
+    return counts, wall, forces, largest
+
+
+def _periodic_pass(perdf: pd.DataFrame, sc, progress: bool):
+    """One read of every periodic cell: disc diameters and unstrained areas (in ``perdf``'s order), the
+    largest size's force entries, and the StoredSamples RVE (a) uses (the first ``correlation_samples``)."""
+    diameters, areas, forces, kept = [], [], [], []
+    big = perdf["nx"].max()
+    n_corr = sc.correlation_samples
+    bar = _bar(len(perdf), "reading periodic cells", progress)
+    for _, row in perdf.iterrows():
+        d = read_sample(row["path"])
+        diameters.append(d.sample.diameters)
+        areas.append(float(np.prod(d.sample.box)))
+        if row["nx"] == big:
+            forces.append(_force_entry(d, sc))
+            if n_corr is None or len(kept) < n_corr:
+                kept.append(d)
+        bar.update()
+    bar.close()
+    return diameters, areas, forces, kept
+
+
+def _wall_depth(wall: dict, largest: dict) -> WallDepth:
     profiles = {}
-    for bc in ("walls", "pressure"):
-        dfb = hexdf[(hexdf["bc"] == bc) & (hexdf["size"] == hexdf["size"].max())]
-        rows = [read(p, keep=True) for p in dfb["path"]]
-        profiles[bc] = lengths.wall_profile(bc, int(dfb["size"].max()), [d.dist for d in rows],
-                                            [d.active for d in rows], [d.force / d.unit for d in rows])
+    for bc in BOUNDED:
+        rows = wall[bc]
+        profiles[bc] = lengths.wall_profile(bc, int(largest[bc]), [r[0] for r in rows], [r[1] for r in rows],
+                                            [r[2] for r in rows])
     return WallDepth(profiles)
 
 
-def _line_caps(bi: pd.DataFrame, read) -> dict:
+def _line_caps(bi: pd.DataFrame) -> dict:
     """(geometry, sample) → the caps on λ1, λ2, λ3 of the weakest closed lattice row of that packing."""
     caps = {}
     for (geom, smp), g in bi.groupby(["geometry", "sample"]):
-        s = read(g["path"].iloc[0]).sample
+        s = read_sample(g["path"].iloc[0]).sample
         caps[(geom, smp)] = bx.wrapping_line_bounds(s.n_discs, s.bond_i, s.bond_j, s.bond_dir, s.h0, s.spacing)
     return caps
 
 
-def _biaxial(frames: dict, read, min_nx: int):
-    bi = biaxial.biaxial_samples(frames["biaxial"], _line_caps(frames["biaxial"], read))
+def _biaxial(frames: dict, min_nx: int):
+    bi = biaxial.biaxial_samples(frames["biaxial"], _line_caps(frames["biaxial"]))
     table = biaxial.biaxial_table(bi, min_nx)
     pressure = biaxial.biaxial_pressure_table(frames["biaxial-pressure"]) if "biaxial-pressure" in frames else None
     bres = biaxial.biaxial_strains(bi, table, pressure)
     g = bi[(np.abs(bi["r"] - published.FIG7_RATIO) < 1e-6) & (bi["size"] == bi["size"].max())]
-    rows = [read(p) for p in g["path"]]
+    rows = [read_sample(p) for p in g["path"]]
     fig7 = distribution.directional_forces([d.force for d in rows], [d.direction for d in rows],
                                            [d.active for d in rows], [d.unit for d in rows],
                                            str(g["size_label"].iloc[0]) if "size_label" in g else "")
@@ -83,32 +113,52 @@ def _bookkeeping(frames: dict, disturbances) -> tuple[dict, dict, tuple]:
     return counts, seconds, tuple(sorted(set(map(str, allrows["method"]))))
 
 
-def analyse(campaigns, disturbances, scale) -> Results:
+def _label(df: pd.DataFrame, size):
+    big = df[df["size"] == size]
+    return str(big["size_label"].iloc[0]) if "size_label" in big else float(size)
+
+
+def analyse(campaigns, disturbances, scale, progress: bool = False) -> Results:
     """Every result of the paper from the stored campaigns (a :class:`~forcechain.reproduce.run.Campaigns` or its
     name → DataFrame dict) and the disturbances, as one frozen :class:`~forcechain.reproduce.results.Results`."""
+    from dataclasses import replace
     frames = campaigns.frames if isinstance(campaigns, Campaigns) else campaigns
     sc = get_scale(scale)
-    read = _Reader()
     iso, hexdf, perdf = isotropic.isotropic_frames(frames["iso-hexagon"], frames["iso-periodic"])
-    p_min = isotropic.periodic_min_size(sc.periodic_min_nx)
-    afr = isotropic.active_fraction_limits(iso, p_min)
-    lam = isotropic.isotropic_strain_limits(iso, p_min)
-    per_rows = [read(p, keep=True) for p in perdf["path"]]
-    pk = isotropic.packing(perdf, [d.sample.diameters for d in per_rows],
-                           [float(np.prod(d.sample.box)) for d in per_rows], lam, p_min, sc.alpha)
 
-    samples, sizes = _force_samples({"walls": hexdf[hexdf["bc"] == "walls"],
-                                     "pressure": hexdf[hexdf["bc"] == "pressure"], "periodic": perdf}, read)
-    dist = distribution.force_distribution(samples, sc.boundary_layer, sizes)
+    counts, wall_rows, hex_forces, largest = _hexagon_pass(hexdf, sc, progress)
+    wall = _wall_depth(wall_rows, largest)
+    depths = {bc: (p.fit_active.length if p.fit_active is not None else None) for bc, p in wall.profiles.items()}
+    del wall_rows
+    bounded_min = isotropic.bounded_min_sizes(sorted(set(hexdf["size"])), depths, sc.layer_sizes)
+    rule = isotropic.FiniteSizeRule(isotropic.periodic_min_size(sc.periodic_min_nx), bounded_min, sc.max_order,
+                                    sc.combine, depths if sc.layer_sizes else {}, sc.layer_sizes)
+    afr = isotropic.active_fraction_limits(iso, rule=rule)
+    afr = replace(afr, interior=isotropic.bulk_interior(hexdf, perdf, counts, depths, sc.interior_depths, rule))
+    lam = isotropic.isotropic_strain_limits(iso, rule=rule)
+
+    diameters, areas, per_forces, corr_rows = _periodic_pass(perdf, sc, progress)
+    pk = isotropic.packing(perdf, diameters, areas, lam, rule.p_min, sc.alpha)
+    del diameters
+    sizes = {bc: _label(hexdf[hexdf["bc"] == bc], largest[bc]) for bc in BOUNDED}
+    sizes["periodic"] = _label(perdf, perdf["size"].max())
+    entries = {**hex_forces, "periodic": per_forces}
+    if sc.force_bins is None:
+        dist = distribution.force_distribution(entries, sc.boundary_layer, sizes)
+    else:
+        fmax, bins = sc.force_bins
+        dist = distribution.binned_force_distribution(entries, sc.boundary_layer,
+                                                      np.linspace(0.0, float(fmax), int(bins) + 1), sizes)
+    del entries, hex_forces, per_forces
     tail = distribution.tail_fit(dist)
 
     big_p = perdf[perdf["nx"] == perdf["nx"].max()]
     cell = f"{int(big_p['nx'].iloc[0])}x{int(big_p['ny'].iloc[0])}"
-    corr = lengths.stress_correlation([read(p, keep=True) for p in big_p["path"]], cell)
+    corr = lengths.stress_correlation(corr_rows, cell)
+    del corr_rows
     dis = lengths.disturbance_attenuation(disturbances, max(sc.periodic_nx))
-    wall = _wall_depth(hexdf, read)
 
-    bres, fig7 = _biaxial(frames, read, sc.periodic_min_nx)
-    counts, seconds, methods = _bookkeeping(frames, disturbances)
-    counts["iso_by_bc"] = afr.n_by_bc
-    return Results(sc, afr, lam, pk, dist, tail, corr, dis, wall, bres, fig7, counts, seconds, methods, iso, perdf)
+    bres, fig7 = _biaxial(frames, sc.periodic_min_nx)
+    counts_, seconds, methods = _bookkeeping(frames, disturbances)
+    counts_["iso_by_bc"] = afr.n_by_bc
+    return Results(sc, afr, lam, pk, dist, tail, corr, dis, wall, bres, fig7, counts_, seconds, methods, iso, perdf)

@@ -1,6 +1,8 @@
 """Fig. 3 and fig. 7: the densities of the active forces, the f ≥ 2 tail fit and its errors, p1 and p2 at r = 1/2."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .. import published
@@ -66,24 +68,111 @@ def force_distribution(samples: dict, boundary_layer: float, sizes: dict | None 
                              per_sample, cut, dict(sizes or {}), bins, rng)
 
 
+@dataclass(frozen=True)
+class BinnedSample:
+    """One sample's active forces / aP binned on fixed edges: ``widths`` → (counts (K,), forces, Σf) of the
+    contacts at least that far from the boundary (every width of :data:`LAYER_WIDTHS` and the cut), and
+    Σf² at the cut (``sum_f2``). What :func:`binned_force_distribution` needs, without the forces."""
+
+    widths: dict
+    cut: float
+    sum_f2: float
+
+    @property
+    def counts(self) -> np.ndarray:
+        return self.widths[self.cut][0]
+
+    @property
+    def n(self) -> int:
+        return self.widths[self.cut][1]
+
+
+def bin_sample(forces, dist, edges, boundary_layer: float) -> BinnedSample:
+    """:class:`BinnedSample` of one sample's active forces / aP and their distances from the boundary."""
+    f, d = np.asarray(forces, dtype=np.float64), np.asarray(dist, dtype=np.float64)
+    cut = float(boundary_layer)
+    widths = {}
+    for w in sorted({*LAYER_WIDTHS, cut}):
+        sel = f[d >= w]
+        widths[w] = (np.histogram(sel, bins=edges)[0], int(sel.size), float(sel.sum()))
+    return BinnedSample(widths, cut, float(np.sum(f[d >= cut] ** 2)))
+
+
+def binned_force_distribution(binned: dict, boundary_layer: float, edges, sizes: dict | None = None
+                              ) -> ForceDistribution:
+    """Fig. 3 as :func:`force_distribution`, from per-sample histograms on fixed ``edges`` (f/aP).
+
+    ``binned``: BC → list of :class:`BinnedSample` (one per sample). The same densities, layer
+    comparisons and pooling rule; the bootstrap resamples the samples' histograms.
+    """
+    edges = np.asarray(edges, dtype=np.float64)
+    cut = float(boundary_layer)
+    binned = {bc: v for bc, v in binned.items() if v and sum(b.n for b in v) > 0}
+
+    def total(bc, w):
+        rows = [b.widths[w] for b in binned[bc]]
+        return np.sum([r[0] for r in rows], axis=0), sum(r[1] for r in rows), sum(r[2] for r in rows)
+
+    dens_bc = {bc: fo.density_from_counts(total(bc, cut)[0], edges, total(bc, cut)[1]) for bc in binned}
+    per_d = dens_bc.get("periodic")
+    agree = {}
+    for bc in ("walls", "pressure"):
+        if bc not in binned:
+            continue
+        rows = []
+        for w in sorted({*LAYER_WIDTHS, cut}):
+            c, n, sf = total(bc, w)
+            if n < 50 or per_d is None:
+                continue
+            chi, nb = fo.density_distance(fo.density_from_counts(c, edges, n), per_d)
+            rows.append(LayerAgreement(w, int(n), chi, nb, sf / n))
+        agree[bc] = tuple(rows)
+    pooled_bcs = ["periodic"] if "periodic" in binned else list(binned)
+    for bc in ("walls", "pressure"):
+        at_cut = [r for r in agree.get(bc, ()) if r.width == cut]
+        if "periodic" in binned and at_cut and at_cut[0].chi2_per_bin <= TAIL_AGREEMENT:
+            pooled_bcs.append(bc)
+    allc = np.sum([total(bc, cut)[0] for bc in binned], axis=0)
+    alln = sum(total(bc, cut)[1] for bc in binned)
+    poolc = np.sum([total(bc, cut)[0] for bc in pooled_bcs], axis=0)
+    pooln = sum(total(bc, cut)[1] for bc in pooled_bcs)
+    moments = (pooln, sum(total(bc, cut)[2] for bc in pooled_bcs),
+               sum(b.sum_f2 for bc in pooled_bcs for b in binned[bc]))
+    counts = {bc: (np.stack([b.counts for b in v]), np.array([b.n for b in v], dtype=np.float64))
+              for bc, v in binned.items()}
+    return ForceDistribution(fo.density_from_counts(allc, edges, alln), dens_bc, agree,
+                             fo.density_from_counts(poolc, edges, pooln), tuple(pooled_bcs), None, {}, cut,
+                             dict(sizes or {}), int(edges.size - 1), (float(edges[0]), float(edges[-1])),
+                             counts, moments)
+
+
+def _bootstrap_one(dist: ForceDistribution, bcs: list, expo):
+    """The tail bootstrap over the samples of ``bcs`` (from their forces, or their histograms when binned)."""
+    strata = [bc for bc in bcs for _ in range(dist.n_samples_of(bc))]
+    kw = dict(fmin=published.TAIL_FMIN, min_count=5, exponent=expo, n_boot=TAIL_BOOTSTRAP, seed=TAIL_BOOTSTRAP_SEED,
+              strata=strata)
+    if dist.sample_counts is not None:
+        H = np.concatenate([dist.sample_counts[bc][0] for bc in bcs])
+        N = np.concatenate([dist.sample_counts[bc][1] for bc in bcs])
+        return fo.bootstrap_tail_counts(H, N, dist.all.edges, **kw)
+    forces = [f for bc in bcs for f in dist.samples[bc]]
+    return fo.bootstrap_tail(forces, bins=dist.bins, range=dist.range, **kw)
+
+
 def _bootstraps(dist: ForceDistribution, fits: dict, fixed: dict):
     """Bootstraps over samples of the pooled and the periodic fits (errors from the sample-to-sample scatter:
     forces repeat along chains, so the counts are over-dispersed and the likelihood's errors too small)."""
     boots, boots_fixed, why_not = {}, {}, {}
     for name, bcs in (("pooled", list(dist.pooled_bcs)), ("periodic", ["periodic"])):
-        if fits.get(name) is None or any(bc not in dist.samples for bc in bcs):
+        if fits.get(name) is None or any(dist.n_samples_of(bc) == 0 for bc in bcs):
             continue
-        if min(len(dist.samples[bc]) for bc in bcs) < TAIL_BOOTSTRAP_MIN_SAMPLES:
+        if min(dist.n_samples_of(bc) for bc in bcs) < TAIL_BOOTSTRAP_MIN_SAMPLES:
             why_not[name] = f"fewer than {TAIL_BOOTSTRAP_MIN_SAMPLES} samples per BC for a bootstrap"
             continue
-        forces = [f for bc in bcs for f in dist.samples[bc]]
-        strata = [bc for bc in bcs for _ in dist.samples[bc]]
         jobs = [(boots, None)] + ([(boots_fixed, TAIL_FIXED_EXPONENT)] if name in fixed else [])
         for store, expo in jobs:
             try:
-                store[name] = fo.bootstrap_tail(forces, bins=dist.bins, range=dist.range, fmin=published.TAIL_FMIN,
-                                                min_count=5, exponent=expo, n_boot=TAIL_BOOTSTRAP,
-                                                seed=TAIL_BOOTSTRAP_SEED, strata=strata)
+                store[name] = _bootstrap_one(dist, bcs, expo)
             except (InputError, SolverError) as exc:
                 why_not[name] = f"the bootstrap failed: {exc}"
     return boots, boots_fixed, why_not

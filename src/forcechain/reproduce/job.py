@@ -27,7 +27,7 @@ def reproduce(scale="default", out="reproduce_out", workers=None, scheduler=None
     t_camp = time.perf_counter() - t0
     dist = run_perturbations(camp, sc, out, workers=workers, progress=progress)
     t_pert = time.perf_counter() - t0 - t_camp
-    res = analyse(camp, dist, sc)
+    res = analyse(camp, dist, sc, progress=progress)
     t_an = time.perf_counter() - t0 - t_camp - t_pert
     paths = figs.write_all(res, out)
     t_fig = time.perf_counter() - t0 - t_camp - t_pert - t_an

@@ -86,6 +86,58 @@ def lambda_notes(Q) -> list[str]:
     return out
 
 
+def _order_words(d: dict) -> str:
+    tests = "; ".join(f"{t['lower']} → {t['upper']}: Δχ² = {t['delta_chi2']:.3g}, p = {t['p_value']:.2g}"
+                      for t in d.get("tests") or [])
+    return f"order {int(d['ours'])} ({tests or 'no test possible'}; AIC chooses {d.get('aic_degree')})"
+
+
+def joint_fit_notes(Q, prefix: str, words: str) -> list[str]:
+    """The order each BC's law takes, and whether one limit fits the three BCs (and if not, by how much they differ)."""
+    out = []
+    orders = {bc: Q.get(f"{prefix}_order_{bc}") for bc in ("walls", "pressure", "periodic")}
+    orders = {bc: d for bc, d in orders.items() if d and d.get("ours") is not None}
+    if orders:
+        used = next(iter(orders.values())).get("used_for_limit")
+        parts = ", ".join(f"{bc} {_order_words(d)} on sizes ≥ {d.get('min_size') or NAN:.4g}" for bc, d in orders.items())
+        cut = [f"{bc} {d['boundary_layer_depth']:.2f}a" for bc, d in orders.items() if d.get("boundary_layer_depth")]
+        out.append(f"{words}, the order of each BC's law in 1/p chosen by nested Δχ² tests: {parts}. "
+                   + ("The limits use these orders" if used else "The limits use the paper's laws (linear for walls and "
+                      "pressure, plateau-or-line for the periodic cells); the tests are reported beside them")
+                   + (f"; the bounded BCs' sizes are cut at an inradius of {next(iter(orders.values())).get('layer_sizes'):g} "
+                      f"boundary-layer depths ({', '.join(cut)})." if cut else "."))
+    j = _get(Q, f"{prefix}_joint_fit")
+    if j.get("ours") is None:
+        if j.get("error"):
+            out.append(f"{words}: no joint fit of the BCs ({j['error']}).")
+        return out
+    diffs = "; ".join(f"{k} = {d['value']:+.4f} ± {d['err']:.4f} ({d['z']:+.1f}σ)" for k, d in (j.get("differences") or {}).items()
+                      if d.get("value") is not None and d.get("z") is not None)
+    sep = ", ".join(f"{bc} {v[0]:.4f} ± {v[1]:.4f}" for bc, v in (j.get("separate") or {}).items())
+    verdict = "one limit fits all three" if j.get("one_limit") else "one limit does not fit all three"
+    out.append(f"{words}, one limit for the BCs with separate corrections (orders {j.get('degrees')}; walls and pressure "
+               f"{'correlated as measured on their shared packings' if j.get('correlated') else 'independent'}): "
+               f"{j['ours']:.4f} ± {j['ours_err']:.4f}, χ² = {j.get('chi2') or NAN:.1f} for {j.get('dof')} dof "
+               f"(p = {j.get('p_value') or NAN:.2g}); a limit per BC saves χ² = {j.get('common_chi2') or NAN:.1f} for "
+               f"{j.get('common_dof')} dof (p = {j.get('common_p') or NAN:.2g}): {verdict}. Separate limits {sep}; "
+               f"differences {diffs}.")
+    return out
+
+
+def interior_notes(Q) -> list[str]:
+    """The hexagons' bulk interiors against the periodic cells."""
+    j = _get(Q, "active_fraction_interior_joint_fit")
+    if j.get("ours") is None:
+        return []
+    parts = ", ".join(f"{bc} {d['ours']:.4f} ± {d['ours_err']:.4f} ({d.get('method')}, deeper than {d.get('cut'):.3g}a)"
+                      for bc in ("walls", "pressure") if (d := Q.get(f"active_fraction_interior_{bc}")) and d.get("ours") is not None)
+    diffs = "; ".join(f"{k} = {d['value']:+.4f} ± {d['err']:.4f} ({d['z']:+.1f}σ)" for k, d in (j.get("differences") or {}).items()
+                      if d.get("value") is not None and d.get("z") is not None)
+    return [f"N*/N of the hexagons' bulk interiors: {parts}; with the periodic cells one limit {j['ours']:.4f} ± "
+            f"{j['ours_err']:.4f}, χ² = {j.get('chi2') or NAN:.1f} for {j.get('dof')} dof (p = {j.get('p_value') or NAN:.2g}), "
+            f"{'one limit fits' if j.get('one_limit') else 'one limit does not fit'}; differences {diffs}."]
+
+
 def k_notes(Q) -> list[str]:
     """k from the areas, and the paper's k as its λ/α restated."""
     vk, vl = _get(Q, "k_packing"), _get(Q, "k_from_paper_lambda")
@@ -127,6 +179,9 @@ def tail_notes(Q) -> list[str]:
             txt += (f". The paper's curve gives χ²/bin = {pc['ours']:.2f} on our histogram, our own fit χ²/dof = "
                     f"{pc.get('our_fit_chi2_per_dof') or NAN:.2f}: forces repeated along straight chains make the "
                     "counts over-dispersed, so neither is expected near 1")
+        if b.get("z") is not None:
+            txt += (f". The paper's β = {b0:g} is {'supported' if abs(b['z']) <= AGREE_Z else 'not supported'} by the "
+                    f"free fit ({b['z']:+.1f}σ with the errors above)")
         out.append(txt + ".")
     for bc, rows in (_get(Q, "tail_amplitude").get("bc_agreement_with_periodic") or {}).items():
         if rows:
@@ -189,5 +244,6 @@ def fig7_notes(Q) -> list[str]:
 
 def notes(Q: dict, scale: dict | None = None) -> list[str]:
     """Every note, in the report's order."""
-    return (scale_notes(scale or {}) + active_fraction_notes(Q) + lambda_notes(Q) + k_notes(Q) + tail_notes(Q)
-            + rve_notes(Q) + biaxial_notes(Q) + fig7_notes(Q))
+    return (scale_notes(scale or {}) + active_fraction_notes(Q) + joint_fit_notes(Q, "active_fraction", "N*/N")
+            + interior_notes(Q) + lambda_notes(Q) + joint_fit_notes(Q, "lambda_over_alpha", "λ/α") + k_notes(Q)
+            + tail_notes(Q) + rve_notes(Q) + biaxial_notes(Q) + fig7_notes(Q))

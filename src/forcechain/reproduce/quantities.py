@@ -47,29 +47,102 @@ def _limit_extra(lim) -> dict:
                 slope_err=_f(lim.slope_err))
 
 
+def _order_q(prefix: str, words: str, tests) -> dict:
+    """``{prefix}_order_{bc}``: the order in 1/p the nested tests choose for each BC, with the fits of every order."""
+    Q = {}
+    for bc, oc in tests.orders.items():
+        fits = [dict(degree=f.degree, intercept=_f(f.intercept), intercept_err=_f(f.intercept_err), chi2=_f(f.chi2),
+                     dof=f.dof, aic=_f(f.aic)) for f in oc.fits]
+        Q[f"{prefix}_order_{bc}"] = _q(
+            None, float(oc.degree), None, aic_degree=oc.aic_degree, level=oc.level, max_degree=oc.max_degree,
+            used_for_limit=bool(tests.order_used), min_size=_f(tests.min_size.get(bc)),
+            boundary_layer_depth=_f(tests.depths.get(bc)), layer_sizes=_f(tests.layer_sizes), fits=fits,
+            tests=[dict(lower=t.lower, upper=t.upper, delta_chi2=_f(t.delta_chi2), F=_f(t.F), dof=t.dof,
+                        p_value=_f(t.p_value), kind=t.kind) for t in oc.tests],
+            what=f"{words}, {bc}: the order of the law in 1/p the data choose (nested Δχ² tests at level {oc.level:g}, "
+                 f"up to {oc.max_degree}; 0 a plateau) on the sizes its limit uses"
+                 + ("" if tests.order_used else "; reported beside the paper's law, which the limit uses"))
+    return Q
+
+
+def _joint_q(paper, words: str, tests) -> dict:
+    """One limit for the BCs with separate corrections: its value, χ², p-value, and the separate limits' differences."""
+    j = tests.joint
+    if j is None:
+        return _q(paper, float("nan"), None, error=tests.joint_error, what=f"{words}: joint fit of the BCs")
+    diffs = {k: {"value": _f(v), "err": _f(e), "z": _f(v / e) if e else None} for k, (v, e) in j.differences.items()}
+    return _q(paper, j.value, j.err_inflated, err_uninflated=_f(j.err), chi2=_f(j.chi2), dof=j.dof,
+              p_value=_f(j.p_value), one_limit=j.one_limit(), common_chi2=_f(j.common_chi2), common_dof=j.common_dof,
+              common_p=_f(j.common_p), separate={k: [_f(v), _f(e)] for k, (v, e) in j.separate.items()},
+              separate_chi2=_f(j.separate_chi2), separate_dof=j.separate_dof, differences=diffs,
+              degrees=dict(j.degrees), corrections={k: [_f(c) for c in v] for k, v in j.corrections.items()},
+              n_points=j.n_points, correlated=j.correlated,
+              what=f"{words}: one n → ∞ limit for {', '.join(j.degrees)} with a correction of each BC's order in 1/p "
+                   "(generalised least squares over the sizes each limit uses; walls and pressure on the same "
+                   "packings correlated as measured); error inflated by √(χ²/dof) when > 1; one_limit: p-values of "
+                   "the fit and of common_chi2 (the χ² one limit adds to a limit per BC) both ≥ 0.01")
+
+
+def _interior_q(af) -> dict:
+    """The hexagons' bulk interiors: each bounded BC's limit and their joint fit with the periodic cells."""
+    b = af.interior
+    if b is None:
+        return {}
+    P = published.ACTIVE_FRACTION
+    Q = {}
+    for bc in ("walls", "pressure"):
+        lim = b.limits.limits.get(bc)
+        if lim is None:
+            continue
+        oc = b.tests.orders.get(bc)
+        Q[f"active_fraction_interior_{bc}"] = _q(
+            P, lim.value, lim.err, **_limit_extra(lim), cut=_f(b.cut.get(bc)), depths=b.depths,
+            n_contacts=b.n_contacts.get(bc), dropped_sizes=list(b.dropped.get(bc, ())),
+            order_tests=[dict(upper=t.upper, delta_chi2=_f(t.delta_chi2), p_value=_f(t.p_value)) for t in oc.tests]
+            if oc else None,
+            what=f"N*/N of the contacts deeper than {b.depths:g} boundary-layer depths ({_f(b.cut.get(bc)):.3g} a) from "
+                 f"the perimeter, {bc}, extrapolated in 1/p with the order the data choose")
+    Q["active_fraction_interior_joint_fit"] = {**_joint_q(P, "N*/N of the hexagons' bulk interiors and of the "
+                                                             "periodic cells", b.tests), "cut": dict(b.cut)}
+    return Q
+
+
 def active_fraction_quantities(af) -> dict:
-    """N*/N: the combined limit, each BC's, and the quadratic fits of the bounded BCs."""
+    """N*/N: the combined limit, each BC's, the quadratic fits of the bounded BCs, the order tests, the joint fit
+    and the bulk interiors."""
     P = published.ACTIVE_FRACTION
     c = af.limits.combined
-    Q = {"active_fraction_limit": _q(P, c.value, c.err, what="N*/N as n → ∞ (inverse-variance mean of the three BC limits)",
+    joint = af.tests is not None and af.tests.combined_is_joint
+    Q = {"active_fraction_limit": _q(P, c.value, c.err, what="N*/N as n → ∞ ("
+                                     + ("the common limit of the joint fit of the three BCs" if joint else
+                                        "inverse-variance mean of the three BC limits") + ")",
                                      bc_consistency_chi2=c.chi2, bc_dof=c.dof, n_samples=af.n_samples)}
     for bc, lim in af.limits.limits.items():
         Q[f"active_fraction_limit_{bc}"] = _q(P, lim.value, lim.err, **_limit_extra(lim), what=f"N*/N extrapolated, {bc}")
     for bc, qd in af.quadratic.items():
         Q[f"active_fraction_limit_{bc}_quadratic"] = _q(P, qd.value, qd.err, chi2=qd.chi2, dof=qd.dof,
                                                        what=f"N*/N, {bc}, quadratic fit in 1/p (curvature check)")
+    if af.tests is not None:
+        Q.update(_order_q("active_fraction", "N*/N", af.tests))
+        Q["active_fraction_joint_fit"] = _joint_q(P, "N*/N", af.tests)
+    Q.update(_interior_q(af))
     return Q
 
 
 def isotropic_strain_quantities(lam) -> dict:
-    """λ/α: the combined limit and each BC's."""
+    """λ/α: the combined limit and each BC's, the order tests and the joint fit."""
     P = published.LAMBDA_OVER_ALPHA
     c = lam.limits.combined
+    joint = lam.tests is not None and lam.tests.combined_is_joint
     Q = {"lambda_over_alpha_limit": _q(P, c.value, c.err,
-                                       what="isotropic strain λ/α = (ε11+ε22)/2α as n → ∞ (mean of BC limits)",
+                                       what="isotropic strain λ/α = (ε11+ε22)/2α as n → ∞ ("
+                                            + ("joint fit of the BCs" if joint else "mean of BC limits") + ")",
                                        bc_consistency_chi2=c.chi2, bc_dof=c.dof)}
     for bc, lim in lam.limits.limits.items():
         Q[f"lambda_over_alpha_limit_{bc}"] = _q(P, lim.value, lim.err, **_limit_extra(lim), what=f"λ/α extrapolated, {bc}")
+    if lam.tests is not None:
+        Q.update(_order_q("lambda_over_alpha", "λ/α", lam.tests))
+        Q["lambda_over_alpha_joint_fit"] = _joint_q(P, "λ/α", lam.tests)
     return Q
 
 
@@ -98,9 +171,9 @@ def tail_quantities(dist, tail) -> dict:
     fmin = f"f ≥ {published.TAIL_FMIN:g}"
     Q, t, note = {}, tail.fit, tail.errors
     if t is not None:
-        info = dict(n_forces=int(dist.pooled_forces.size), pooled_bcs=list(dist.pooled_bcs),
+        info = dict(n_forces=dist.n_pooled, pooled_bcs=list(dist.pooled_bcs),
                     boundary_layer=dist.boundary_layer, sizes=dist.sizes,
-                    n_samples={bc: len(dist.samples[bc]) for bc in dist.pooled_bcs}, errors=note,
+                    n_samples={bc: dist.n_samples_of(bc) for bc in dist.pooled_bcs}, errors=note,
                     bc_agreement_with_periodic={bc: [r.as_dict() for r in rows] for bc, rows in dist.agreement.items()},
                     by_bc={k: (v.as_dict() if v is not None else None) for k, v in tail.fits.items() if k != "pooled"},
                     bootstrap=tail.bootstraps["pooled"].as_dict() if "pooled" in tail.bootstraps else None)

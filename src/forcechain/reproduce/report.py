@@ -88,7 +88,13 @@ HEADLINE = (
      published.ACTIVE_FRACTION),
     ("active_fraction_limit_periodic", "Fraction of active contacts N*/N, periodic cells (no boundary)",
      published.ACTIVE_FRACTION),
+    ("active_fraction_joint_fit", "Fraction of active contacts N*/N: one limit fitted to the three boundary conditions "
+     "at once, each with its own corrections in 1/p", published.ACTIVE_FRACTION),
+    ("active_fraction_interior_joint_fit", "Fraction of active contacts N*/N of the hexagons' bulk interiors and of the "
+     "periodic cells, one limit", published.ACTIVE_FRACTION),
     ("lambda_over_alpha_limit", "Isotropic strain λ/α under σ = P·1, L → ∞", published.LAMBDA_OVER_ALPHA),
+    ("lambda_over_alpha_joint_fit", "Isotropic strain λ/α: one limit fitted to the three boundary conditions at once",
+     published.LAMBDA_OVER_ALPHA),
     ("k_packing", "Packing coefficient k of Φ* = π/(2√3)(1 − kα)", published.K_PACKING),
     ("tail_amplitude", "Force distribution tail C f^β exp(−γf), f ≥ 2aP: amplitude C", published.TAIL_AMPLITUDE),
     ("tail_exponent", "Force distribution tail: power β", published.TAIL_EXPONENT),
@@ -188,6 +194,10 @@ def _fig_ours(Q, sc) -> dict:
                   f"ξ = {_q(Q, 'rve_chain_correlation_length', 3)} a (correlation along chains), "
                   f"{_q(Q, 'rve_disturbance_length', 3)} a (disturbance), {_q(Q, 'rve_wall_depth', 3)} a (wall depth)."),
         "figS2": f"combined limit λ/α = {_q(Q, 'lambda_over_alpha_limit')}; periodic cells {_q(Q, 'lambda_over_alpha_limit_periodic')}.",
+        "figS3": (f"walls {_q(Q, 'active_fraction_interior_walls')}, pressure {_q(Q, 'active_fraction_interior_pressure')}; "
+                  f"one limit with the periodic cells {_q(Q, 'active_fraction_interior_joint_fit')} (χ² = "
+                  f"{fmt((Q.get('active_fraction_interior_joint_fit') or {}).get('chi2'), None, 3)} for "
+                  f"{(Q.get('active_fraction_interior_joint_fit') or {}).get('dof')} dof)."),
     }
 
 
@@ -200,7 +210,8 @@ def figure_texts(summary: dict) -> list[FigureText]:
         ("fig1", "Fig. 1 — a hexagonal sample", "Discs of diameter a(1 − δ), gaps widened.", published.FIG1_CLAIM),
         ("fig2", "Fig. 2 — fraction of active contacts against 1/p",
          "N*/N per boundary condition (rigid walls, uniform pressure, periodic cells), error bars one sample-to-sample "
-         "standard deviation, linear fits in 1/p and the combined n → ∞ limit.", published.ACTIVE_FRACTION.claim),
+         "standard deviation, the fits in 1/p each limit uses and the combined n → ∞ limit.",
+         published.ACTIVE_FRACTION.claim),
         ("fig3", "Fig. 3 — distribution of the contact forces",
          f"log10 p(f) of the active forces in units of aP, a boundary layer of {layer}a discarded, with the paper's "
          "curve and our fit.", f"{published.P_F0_CLAIM}; {published.TAIL_AMPLITUDE.claim}"),
@@ -218,17 +229,28 @@ def figure_texts(summary: dict) -> list[FigureText]:
          "disc whose δ changed, (c) N*/N against the distance from the boundary.", published.RVE_LENGTH.claim),
         ("figS2", "Supplementary fig. S2 — isotropic strain against 1/p",
          "λ/α per boundary condition, the same procedure as fig. 2.", published.LAMBDA_OVER_ALPHA.claim),
+        ("figS3", "Supplementary fig. S3 — N*/N of the hexagons' bulk interiors against 1/p",
+         "N*/N of the contacts deeper than a few boundary-layer depths from the perimeter, walls and pressure, beside "
+         "the periodic cells, each BC's fit of the order the data choose and the one limit of the three.",
+         published.ACTIVE_FRACTION.claim),
     )
     return [FigureText(k, t, c, p, ours.get(k, "")) for k, t, c, p in spec]
 
 
 # --------------------------------------------------------------------------- the two documents
 
+def _sizes(sizes, counts) -> str:
+    """"10, 20 × 32" for one count, "50 × 64, 75 × 48" for one per size."""
+    if isinstance(counts, (list, tuple)):
+        return ", ".join(f"{a} × {n}" for a, n in zip(sizes, counts))
+    return f"{', '.join(map(str, sizes))} × {counts}"
+
+
 def _setup(summary: dict) -> str:
     sc, c, t = summary["scale"], summary["counts"], summary.get("timing_seconds", {})
     unfinished = sum((c.get("unfinished") or {}).values())
-    return (f"Scale {sc['name']}: hexagons p = {', '.join(map(str, sc['hex_p']))} × {sc['hex_samples']} samples (rigid walls "
-            f"and uniform pressure); periodic cells {', '.join(sc['periodic_cells'])} × {sc['periodic_samples']}; biaxial "
+    return (f"Scale {sc['name']}: hexagons p = {_sizes(sc['hex_p'], sc['hex_samples'])} samples (rigid walls "
+            f"and uniform pressure); periodic cells {_sizes(sc['periodic_cells'], sc['periodic_samples'])}; biaxial "
             f"cells {', '.join(sc['biaxial_cells'])} × {sc['biaxial_samples']} under 7 loads; α = {sc['alpha']}. "
             f"{c['samples']} samples solved exactly ({c['certified']} certified"
             + (f", {unfinished} unfinished" if unfinished else "") + f"), {c['disturbances']} disturbances"

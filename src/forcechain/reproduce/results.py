@@ -18,7 +18,7 @@ import numpy as np
 if TYPE_CHECKING:  # the types held, for readers and checkers only (nothing is imported at run time)
     import pandas as pd
 
-    from ..analysis.finite_size import FiniteSizeResult
+    from ..analysis.finite_size import FiniteSizeResult, JointFit
     from ..analysis.fits import ExponentialFit
     from ..analysis.forces import ForceDensity, TailFit
     from ..analysis.rve import Profile
@@ -28,6 +28,53 @@ if TYPE_CHECKING:  # the types held, for readers and checkers only (nothing is i
 # --------------------------------------------------------------------------- section 6: isotropic compaction
 
 @dataclass(frozen=True)
+class FiniteSizeTests:
+    """What the data say about a finite-size law, beyond the paper's procedure (one quantity, the three BCs).
+
+    ``orders``: BC → :class:`~forcechain.analysis.finite_size.OrderChoice`, the order in 1/p the nested
+    tests choose (up to ``max_degree``) on the sizes that BC's limit uses; ``order_used``: whether the
+    limits are those tested orders (else the paper's rule, and the tests are reported beside it).
+    ``joint``: one limit for the BCs with separate corrections of the orders used
+    (:class:`~forcechain.analysis.finite_size.JointFit`, None and ``joint_error`` when it could not be
+    fitted). ``min_size``: BC → smallest size used; ``depths``: BC → the boundary-layer depth (a) the
+    bounded BCs' sizes were cut by (``layer_sizes`` depths per inradius; {} when not cut). ``combine``:
+    "joint" when the n → ∞ value is the joint fit's common limit, "mean" when the paper's mean of the limits.
+    """
+
+    orders: dict
+    max_degree: int
+    order_used: bool
+    joint: JointFit | None
+    joint_error: str | None
+    min_size: dict
+    depths: dict
+    layer_sizes: float
+    combine: str = "mean"
+
+    @property
+    def combined_is_joint(self) -> bool:
+        return self.combine == "joint" and self.joint is not None
+
+
+@dataclass(frozen=True)
+class BulkInterior:
+    """N*/N of the hexagons' interiors, the contacts deeper than ``cut`` (BC → a) from the perimeter.
+
+    ``cut`` = ``depths`` × the BC's measured boundary-layer depth (RVE (c)); ``limits``: the
+    FiniteSizeResult of the interior fractions against 1/p with the periodic cells' whole fractions
+    (the order of each BC's law tested), ``tests`` its :class:`FiniteSizeTests`; ``n_contacts``: BC →
+    interior contacts counted; ``dropped``: BC → sizes left out (no interior at that cut).
+    """
+
+    limits: FiniteSizeResult
+    tests: FiniteSizeTests
+    cut: dict
+    depths: float
+    n_contacts: dict
+    dropped: dict
+
+
+@dataclass(frozen=True)
 class ActiveFraction:
     """Fig. 2: N*/N against 1/p for the three BCs, the per-BC limits and their combined n → ∞ value.
 
@@ -35,20 +82,26 @@ class ActiveFraction:
     (table, per-BC :class:`~forcechain.analysis.finite_size.Limit`, combined
     :class:`~forcechain.analysis.fits.Mean`); ``quadratic`` maps walls and
     pressure (when they have ≥ 4 sizes) to the intercept of a quadratic fit in
-    1/p, the curvature check; ``n_samples`` counts every isotropic sample.
+    1/p, the curvature check; ``n_samples`` counts every isotropic sample;
+    ``tests``: the order tests and the joint fit (:class:`FiniteSizeTests`);
+    ``interior``: the hexagons' bulk interiors (:class:`BulkInterior`, None when not measured).
     """
 
     limits: FiniteSizeResult
     quadratic: dict = field(default_factory=dict)
     n_samples: int = 0
     n_by_bc: dict = field(default_factory=dict)
+    tests: FiniteSizeTests | None = None
+    interior: BulkInterior | None = None
 
 
 @dataclass(frozen=True)
 class IsotropicStrain:
-    """Section 6: λ/α = (ε11 + ε22)/2α against 1/p, per BC and combined (``limits``: a FiniteSizeResult)."""
+    """Section 6: λ/α = (ε11 + ε22)/2α against 1/p, per BC and combined (``limits``: a FiniteSizeResult;
+    ``tests``: its :class:`FiniteSizeTests`)."""
 
     limits: FiniteSizeResult
+    tests: FiniteSizeTests | None = None
 
 
 @dataclass(frozen=True)
@@ -103,7 +156,10 @@ class ForceDistribution:
     cells and the BCs that agree with them) and ``pooled_forces`` its forces;
     ``samples``: per BC, the forces of each sample (for the bootstrap);
     ``sizes``: the size each BC's forces come from (its largest); ``bins``,
-    ``range``: the histogram.
+    ``range``: the histogram. Binned sample by sample (fixed bins, the ``large``
+    scale), ``pooled_forces`` is None and ``samples`` empty: ``sample_counts`` holds,
+    per BC, the (S, K) histograms and (S,) force counts of its samples, and
+    ``pooled_moments`` (n, Σf, Σf²) of the pooled forces.
     """
 
     all: ForceDensity
@@ -111,16 +167,33 @@ class ForceDistribution:
     agreement: dict
     pooled: ForceDensity
     pooled_bcs: tuple
-    pooled_forces: np.ndarray
+    pooled_forces: np.ndarray | None
     samples: dict
     boundary_layer: float
     sizes: dict
     bins: int
     range: tuple
+    sample_counts: dict | None = None
+    pooled_moments: tuple | None = None
+
+    @property
+    def n_pooled(self) -> int:
+        """The number of pooled forces (those the tail is fitted to)."""
+        return int(self.pooled_forces.size if self.pooled_forces is not None else self.pooled_moments[0])
+
+    def n_samples_of(self, bc: str) -> int:
+        """How many samples of ``bc`` the densities hold."""
+        if self.sample_counts is not None:
+            return int(self.sample_counts[bc][0].shape[0]) if bc in self.sample_counts else 0
+        return len(self.samples.get(bc, ()))
 
     @property
     def mean_force(self) -> tuple[float, float]:
         """(mean pooled active force / aP, its standard error)."""
+        if self.pooled_forces is None:
+            n, s1, s2 = self.pooled_moments
+            m = s1 / n
+            return float(m), float(np.sqrt(max(s2 / n - m * m, 0.0)) / np.sqrt(max(n, 1)))
         f = self.pooled_forces
         return float(f.mean()), float(f.std() / np.sqrt(max(f.size, 1)))
 
