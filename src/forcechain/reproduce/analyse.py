@@ -82,6 +82,25 @@ def _wall_depth(wall: dict, largest: dict) -> WallDepth:
     return WallDepth(profiles)
 
 
+#: A measured boundary-layer depth cuts sizes and interiors only when known to this relative error …
+DEPTH_MAX_REL_ERR = 0.5
+#: … and shorter than this fraction of the inradius of the hexagon it was measured in.
+DEPTH_MAX_INRADIUS = 0.25
+
+
+def usable_depth(profile) -> float | None:
+    """The depth l of a :class:`~forcechain.reproduce.results.WallProfile`'s fit when it can be used to cut sizes
+    and interiors (known to :data:`DEPTH_MAX_REL_ERR`, shorter than :data:`DEPTH_MAX_INRADIUS` of the
+    inradius: a depth comparable with the sample is not a boundary layer), else None."""
+    from ..analysis.finite_size import hexagon_inradius
+    fit = profile.fit_active
+    if fit is None or not (np.isfinite(fit.length) and fit.length > 0 and np.isfinite(fit.length_err)):
+        return None
+    if fit.length_err > DEPTH_MAX_REL_ERR * fit.length or fit.length > DEPTH_MAX_INRADIUS * hexagon_inradius(profile.p):
+        return None
+    return float(fit.length)
+
+
 def _line_caps(bi: pd.DataFrame) -> dict:
     """(geometry, sample) → the caps on λ1, λ2, λ3 of the weakest closed lattice row of that packing."""
     caps = {}
@@ -128,7 +147,7 @@ def analyse(campaigns, disturbances, scale, progress: bool = False) -> Results:
 
     counts, wall_rows, hex_forces, largest = _hexagon_pass(hexdf, sc, progress)
     wall = _wall_depth(wall_rows, largest)
-    depths = {bc: (p.fit_active.length if p.fit_active is not None else None) for bc, p in wall.profiles.items()}
+    depths = {bc: usable_depth(p) for bc, p in wall.profiles.items()}
     del wall_rows
     bounded_min = isotropic.bounded_min_sizes(sorted(set(hexdf["size"])), depths, sc.layer_sizes)
     rule = isotropic.FiniteSizeRule(isotropic.periodic_min_size(sc.periodic_min_nx), bounded_min, sc.max_order,

@@ -50,7 +50,7 @@ def active_fraction_notes(Q) -> list[str]:
         if not (d and per and d.get("ours_err") and per.get("ours_err")):
             continue
         dz = (d["ours"] - per["ours"]) / math.hypot(d["ours_err"], per["ours_err"])
-        if abs(dz) > 2 and qd.get("ours") is not None:
+        if abs(dz) > 2 and qd.get("ours") is not None and d.get("method") == "linear":
             qz = (qd["ours"] - per["ours"]) / math.hypot(qd["ours_err"], per["ours_err"])
             pz = (qd["ours"] - P.value) / math.hypot(qd["ours_err"], P.error)
             out.append(f"N*/N, {bc}: the linear fit in 1/p ends {d['ours'] - per['ours']:+.4f} ({dz:+.1f}σ) from the "
