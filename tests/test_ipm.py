@@ -120,6 +120,41 @@ def test_an_interior_point_on_a_single_precision_whole_matrix_agrees_with_highs(
         assert not any(precisions[singles:]) and doubles == []
 
 
+@pytest.mark.skipif(not pardiso_available(), reason="needs MKL PARDISO")
+@pytest.mark.parametrize("cid", ["periodic-30x30", "walls-hex", "pressure-rect"])
+def test_a_single_precision_factor_that_loses_a_pivot_is_replaced_by_a_double_one(highs_solutions, cid, monkeypatch):
+    """The whole matrix kept in single precision down to μ → 0 (no reduction, single_mu = 0): once the weights D
+    spread beyond single precision's range its factor loses a pivot (the failure of walls hexagons p = 300 at
+    μ ≈ 2·10⁻³, before their first reduced matrix); the interior point then factorises the same matrix in double
+    precision and goes on to HiGHS's active set and forces. Without that recovery these solves stop failed."""
+    settings = IPMSettings(reduce_min_unknowns=0, single_min_unknowns=0, reduce_min_drop=1.0, single_mu=0.0)
+    precisions, doubles, lost = [], [], []
+    real_factor, real_double = PardisoFactor.factor, NormalEquations.double
+
+    def factor(self, data=None):
+        if self.mtype != 2:
+            return real_factor(self, data)
+        precisions.append(self.single)
+        try:
+            return real_factor(self, data)
+        except Exception:
+            lost.append(self.single)
+            raise
+
+    def double(self, threads=None):
+        doubles.append(self.single)
+        return real_double(self, threads)
+    monkeypatch.setattr(PardisoFactor, "factor", factor)  # spies
+    monkeypatch.setattr(NormalEquations, "double", double)
+    ref = highs_solutions[cid, 0]
+    sol = solve_ipm(ref.problem, settings=settings, progress=False)
+    assert sol.success, sol.message
+    agree(ref, sol)
+    assert lost and all(lost) and doubles == [True]  # single factors lost pivots, then one double analysis
+    first_double = precisions.index(False)
+    assert all(precisions[:first_double]) and not any(precisions[first_double:])
+
+
 class _Declining:
     """An exact solver that declines every set: finish then certifies the iterate's own (f, U)."""
 

@@ -128,6 +128,9 @@ def _run(problem, ne, st: IPMSettings, tol, start, progress, t0, snapshot):
             s_prox = s + st.proximal * f
             D = f / s_prox
             failure = factorise(mat, D, st.regularization, it)
+            if failure is not None and matrices.recover() is not None:
+                mat = matrices.current  # a single-precision factor lost a pivot: the same matrix in double
+                failure = factorise(mat, D, st.regularization, it)
             if failure is not None:
                 policy.last_msg = failure
                 break

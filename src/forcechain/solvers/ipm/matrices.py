@@ -6,7 +6,9 @@ reduced matrix whose open contacts keep only their disc blocks (M ⪰ Gᵀ D G, 
 a new analysis), rebuilt each time as many more have opened or a dropped contact has closed up to
 f/s > ``reduce_readmit``; the conjugate gradients it preconditions solve the exact Gᵀ D G. A whole matrix
 analysed in single precision (``single_min_unknowns``) is analysed again in double precision once
-μ < ``single_mu`` (or when no reduced matrix follows).
+μ < ``single_mu`` (or when no reduced matrix follows), and at once when its single-precision factor loses a pivot
+(:meth:`NormalMatrices.recover`): once the weights D spread over more than ~1/ε of single precision the rounding of
+that factor can leave a pivot ≤ 0, which no regularisation small enough for the step can mend.
 """
 from __future__ import annotations
 
@@ -52,6 +54,16 @@ class NormalMatrices:
             mat = ne.double(getattr(ne.factor, "threads", None))  # late iterations need a double factor
         self.current = mat
         return mat
+
+    def recover(self):
+        """After the matrix in use failed to factorise: the whole matrix with a double-precision factor if the one
+        that failed was single (a new analysis of the same pattern, kept for the iterations that follow until a
+        reduced matrix replaces it), else None (nothing better to offer)."""
+        mat = self.current
+        if not mat.single:
+            return None
+        self.current = self.ne.double(getattr(self.ne.factor, "threads", None))
+        return self.current
 
     def free(self) -> None:
         """Free the matrix in use unless it is the whole one (whose owner frees it)."""
