@@ -226,7 +226,8 @@ class IPMSettings:
     reduced_cg_iterations: int = 10
     reduced_cg_tol: float = 1e-1
     #: From this many unknowns on (PARDISO, reduced matrices on), the whole matrix is factorised in single
-    #: precision (a preconditioner), and analysed again in double once μ < ``single_mu`` with it still in use.
+    #: precision (a preconditioner), and analysed again in double once μ < ``single_mu`` with it still in use, or
+    #: at once when its factor loses a pivot (ipm.matrices.NormalMatrices.recover).
     single_min_unknowns: int = 100_000
     #: ... and in 3-D from this many.
     single_min_unknowns_3d: int = 0
