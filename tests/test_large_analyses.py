@@ -296,11 +296,11 @@ def test_large_scale_campaigns_split_by_sample_count():
     got = {p: v["samples"] for v in hexes.values() for p in v["hexagon"]}
     assert got == sc.samples_of("iso-hexagon") == dict(zip(sc.hex_p, sc.hex_samples))
     per = {k: v for k, v in specs.items() if family(k) == "iso-periodic"}
-    assert {c: v["samples"] for v in per.values() for c in v["periodic"]}["316x364"] == 84
+    assert {c: v["samples"] for v in per.values() for c in v["periodic"]}["316x364"] == 32
     # the same seed everywhere: sample sNNNN of a size is one packing whichever campaign runs it
     assert {v["seed"] for v in specs.values()} == {sc.seed}
-    assert specs["biaxial-pressure"]["method"] == "auto" and specs["iso-hexagon-n30"]["method"] == "ipm"
-    assert family("iso-hexagon-n30") == "iso-hexagon" and family("biaxial") == "biaxial"
+    assert specs["biaxial-pressure"]["method"] == "auto" and specs["iso-hexagon-n4"]["method"] == "ipm"
+    assert family("iso-hexagon-n4") == "iso-hexagon" and family("biaxial") == "biaxial"
     assert list(campaign_specs("quick")) == ["iso-hexagon", "iso-periodic", "biaxial", "biaxial-pressure"]
 
 

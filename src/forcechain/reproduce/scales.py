@@ -120,12 +120,13 @@ SCALES = {
     "paper": Scale("paper", hex_p=(10, 20, 30, 40, 50, 60), hex_samples=32, periodic_nx=(40, 56, 72, 88, 96),
                    periodic_samples=32, biaxial_nx=(40, 56, 80, 104), biaxial_samples=4, perturb_bases=8,
                    perturb_per_base=4, biaxial_pressure_nx=(40, 56, 72), boundary_layer=5.0),
-    # the constants to ±3e-4 (docs/reproduction.md, "`large` scale": the counts from measured spreads and solve
-    # times): hexagons to p = 300 (269 101 discs), periodic cells to 316×364 (115 024 discs; 84 of them give
-    # the tail's 10⁷ active forces); ipm alone on the big campaigns (see ``method`` above)
-    "large": Scale("large", hex_p=(50, 75, 100, 150, 200, 300), hex_samples=(64, 48, 48, 32, 32, 30),
-                   periodic_nx=(100, 160, 224, 316), periodic_samples=(32, 32, 32, 84),
-                   biaxial_nx=(104, 160, 224, 316), biaxial_samples=4, perturb_bases=8, perturb_per_base=3,
+    # the constants to ±3e-4 in about 6 h of this shared machine (docs/reproduction.md, "`large` scale": the counts
+    # from measured per-sample times and spreads): hexagons to p = 300 (269 101 discs), periodic cells to 316×364
+    # (115 024 discs); the periodic plateau carries the ±3e-4, the bounded BCs' own limits get what the hours leave
+    # (±8e-4 if linear); ipm alone on the big campaigns (see ``method`` above)
+    "large": Scale("large", hex_p=(75, 100, 150, 200, 300), hex_samples=(48, 24, 12, 8, 4),
+                   periodic_nx=(100, 160, 224, 316), periodic_samples=(8, 8, 8, 32),
+                   biaxial_nx=(104, 160, 224), biaxial_samples=2, perturb_bases=4, perturb_per_base=2,
                    biaxial_pressure_nx=(40, 56, 72), boundary_layer=10.0, periodic_min_nx=100, method="ipm",
                    campaign_methods=(("biaxial-pressure", "auto"),), max_order=2, layer_sizes=10.0,
                    combine="joint", force_bins=(16.0, 160), correlation_samples=16),
