@@ -3,7 +3,7 @@
 Two passes read the isotropic samples — every hexagon (rows of contacts by depth for the bulk interior; the
 largest size's wall profile and forces), then every periodic cell (disc areas for Φ and k; the largest
 size's forces and stress correlation) — keeping of each file only what the analyses need, so that the
-``large`` scale's ensembles (10⁷ forces) are never held at once. The biaxial samples are read as needed.
+``large`` scale's ensembles (millions of forces) are never held at once. The biaxial samples are read as needed.
 """
 from __future__ import annotations
 
