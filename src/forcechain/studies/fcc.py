@@ -335,11 +335,13 @@ def report_lines(study: dict) -> list[str]:
             n = int(round(row["L"] ** (3 if key == "d3" else 2)))
             vals = [_fmt(tabs[q][k]["mean"], tabs[q][k]["sem"]) for q in QUANTITIES]
             L.append(f"| {n} | {row['L']:.3g} | {row['count']} | " + " | ".join(vals) + " |")
+        worst = -int(r["dof_balance_range"][0])
+        others = ("" if worst <= 0 else
+                  f"; the others have 1 to {worst} floppy modes the load does not excite (dof balance −1 to −{worst}: "
+                  "the displacements are not unique there)")
         L += ["", f"Active networks without a further mechanism (dof balance 0) in {r['isostatic_samples']} of "
-              f"{r['n_samples']} samples; the others have {-r['dof_balance_range'][1]} to {-r['dof_balance_range'][0]} "
-              "(floppy modes the load does not excite: the forces stay unique, the displacements do not). "
-              "Median solve seconds per size: "
-              + ", ".join(f"L = {k}: {v:.3g} s" for k, v in r["solve_seconds_median"].items()) + ".", ""]
+              f"{r['n_samples']} samples{others}. Median solve seconds per size: "
+              + ", ".join(f"L = {float(k):.3g}: {v:.3g} s" for k, v in r["solve_seconds_median"].items()) + ".", ""]
         p = r["tail"]["pooled"]
         if "error" in p:
             L += [f"Tail fit of the pooled sizes: not made ({p['error']}).", ""]
