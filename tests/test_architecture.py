@@ -6,9 +6,9 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "forcechain"
 
 _CORE = {"errors", "version", "provenance", "published", "mechanics", "lines", "boundary", "lattice", "packing",
-         "packing_io", "problem", "certificate", "solution"}
+         "packing_io", "problem", "certificate", "solution", "elastic"}
 _SOLVERS = {"solvers", "solvers.settings", "solvers.linalg", "solvers.exact", "solvers.finish", "solvers.highs",
-            "solvers.ipm", "solvers.viscous", "solvers.sweep"}
+            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.elastic"}
 _METHOD = {"errors", "version", "certificate", "solution", "solvers.settings", "solvers.linalg", "solvers.exact",
            "solvers.finish"}
 
@@ -20,14 +20,17 @@ ALLOWED = {
     "lattice": {"errors", "mechanics"},
     "problem": {"errors", "mechanics", "lattice", "boundary"},
     "certificate": {"errors", "mechanics"},
-    "solution": {"errors", "mechanics", "certificate"},
+    "solution": {"errors", "mechanics", "certificate", "elastic"},
+    "elastic": {"errors", "mechanics", "certificate"},
     "solvers.settings": {"errors", "certificate"},
     "solvers.linalg": {"errors", "solvers.settings"},
     "solvers.exact": {"errors", "lines", "solution", "certificate", "solvers.settings", "solvers.linalg"},
     "solvers.finish": {"certificate", "solution", "solvers.settings", "solvers.exact"},
     "solvers.highs": _METHOD, "solvers.ipm": _METHOD, "solvers.viscous": _METHOD,
+    "solvers.elastic": _METHOD | {"elastic", "problem", "solvers.ipm"},
     "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm"},
-    "solvers": {"errors", "certificate", "solvers.settings", "solvers.highs", "solvers.ipm", "solvers.viscous"},
+    "solvers": {"errors", "certificate", "solvers.settings", "solvers.highs", "solvers.ipm", "solvers.viscous",
+                "solvers.elastic"},
     "io": _CORE,
     "analysis": _CORE | {"io"} | _SOLVERS,
     "campaign": _CORE | {"io", "analysis"} | _SOLVERS,

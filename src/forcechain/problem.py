@@ -17,6 +17,7 @@ the particles in particle order (x before y before z), then the strain component
 from __future__ import annotations
 
 import functools
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -78,6 +79,36 @@ class Problem:
     n_gauge: int
     length: np.ndarray = None
     force_scale: float = 1.0
+    stiffness: float = math.inf
+
+    @property
+    def elastic(self) -> bool:
+        """Whether the contacts are elastic (a finite stiffness level κ; docs/theory.md, "Elastic contacts")."""
+        return math.isfinite(self.stiffness)
+
+    @property
+    def pressure(self) -> float:
+        """The mean imposed stress P: (σ11 + σ22)/2 in 2-D, (σ11 + σ22 + σ33)/3 in 3-D."""
+        d = self.dimension
+        return float(np.sum(self.stress[:d])) / d
+
+    @property
+    def disorder_length(self) -> float:
+        """α a, the typical gap of the stiffness level: the sample's α times its spacing on a lattice; for a
+        packing (no α), twice the mean initial gap (α a for δ uniform in [0, α])."""
+        alpha = getattr(self.sample, "alpha", None)
+        if alpha is not None and alpha > 0 and self.length is None:
+            return float(alpha) * float(self.sample.spacing)
+        return 2.0 * self.gap_scale
+
+    @property
+    def contact_stiffness(self) -> float:
+        """k, force per length of overlap: ``k = κ P a^(d−1) / (α a)`` (κ P / α in 2-D with a = 1); inf when
+        rigid."""
+        if not self.elastic:
+            return math.inf
+        a = self.length_scale
+        return self.stiffness * self.pressure * a ** (self.dimension - 1) / self.disorder_length
 
     @property
     def dimension(self) -> int:
@@ -260,8 +291,11 @@ def _pressure_loads(sample, net, b, disc_dof, dof_free, m):
     return F
 
 
-def assemble(sample, bc="periodic", stress=None) -> Problem:
+def assemble(sample, bc="periodic", stress=None, stiffness=None) -> Problem:
     """Assemble G, h0 and F for ``sample`` (a lattice Sample or a Packing) under ``bc`` and ``stress``.
+
+    ``stiffness``: the contact stiffness level κ = k α / P of elastic contacts (docs/theory.md, "Elastic
+    contacts"); None or ``math.inf``: rigid contacts, the LP pair P1/P2.
 
     ``stress``: Voigt order, 3 entries in 2-D, 6 in 3-D (default: isotropic, (1, 1, 0) or (1, 1, 1, 0, 0, 0)).
     On a lattice the sustainability of eq. 11 (its FCC form in 3-D) is checked first (raises
@@ -272,6 +306,7 @@ def assemble(sample, bc="periodic", stress=None) -> Problem:
     if stress is None:
         stress = (1.0, 1.0, 0.0) if dim == 2 else (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
     stress = as_stress(stress, dim)
+    kappa = check_stiffness(stiffness, stress, dim)
     _check_bc(sample, bc)
     Fk = _direction_forces(sample, stress)
     if sample.kind != "packing" and np.all(sample.delta == 0):
@@ -347,7 +382,27 @@ def assemble(sample, bc="periodic", stress=None) -> Problem:
     for arr in (h0, F, bi, bj, bk, nrm, disc_dof, stress, lengths) + ((Fk,) if Fk is not None else ()):
         arr.setflags(write=False)
     return Problem(sample, bc, stress, G, h0, F, bi, bj, bk, nrm, disc_dof, n_strain, area, Fk, len(pins),
-                   None if length is None else lengths, fs)
+                   None if length is None else lengths, fs, kappa)
+
+
+def check_stiffness(stiffness, stress, dim: int) -> float:
+    """κ as a float (inf for None, rigid contacts); a one-line InputError for a bad value or a load without a
+    compressive mean stress, which κ = k α / P cannot measure."""
+    if stiffness is None:
+        return math.inf
+    try:
+        kappa = float(stiffness)
+    except (TypeError, ValueError):
+        raise InputError(f"stiffness = {stiffness!r} is not a number: give the level κ = k α / P > 0, or None for "
+                         "rigid contacts") from None
+    if not kappa > 0:  # also NaN
+        raise InputError(f"stiffness = {stiffness!r} must be positive (κ = k α / P, docs/theory.md, \"Elastic "
+                         "contacts\"): give κ > 0, or None (math.inf) for rigid contacts")
+    if math.isfinite(kappa) and not float(np.sum(stress[:dim])) > 0:
+        raise InputError(f"stiffness = {kappa:g} needs a compressive mean stress P > 0 (κ = k α / P), and the stress "
+                         f"{tuple(float(v) for v in stress)} has P = {float(np.sum(stress[:dim])) / dim:g}: "
+                         "compress the sample, or use rigid contacts")
+    return kappa
 
 
 def _lattice_strain_coefficients(nrm, a):

@@ -63,7 +63,33 @@ AUTO_IPM_MIN_CONTACTS = 1000
 
 
 def available_methods() -> list[str]:
-    return ["auto", *METHODS]
+    return ["auto", *METHODS, *(m for m in ELASTIC_ONLY if m not in METHODS)]
+
+
+#: The methods of elastic contacts (a problem assembled with ``stiffness=``; docs/theory.md, "Elastic contacts"):
+#: "auto" and "ipm" are the interior point with the diagonal 1/k term, "clarabel" the reference (optional extra).
+ELASTIC_ONLY = ("clarabel",)
+
+
+def _solve_elastic(problem, method, *, tol, settings, progress, **options):
+    """An elastic problem's method: "auto"/"ipm", or "clarabel"; "auto" falls back to clarabel (when installed)
+    if the interior point's answer is not certified."""
+    from .elastic import ELASTIC_METHODS, clarabel_available
+    from .settings import ElasticSettings
+    name = "ipm" if method == "auto" else method
+    if name not in ELASTIC_METHODS:
+        raise InputError(f"method {method!r} solves rigid contacts only, and this problem has stiffness = "
+                         f"{problem.stiffness:g}: use method 'auto', 'ipm' or 'clarabel'")
+    if settings is not None and not isinstance(settings, ElasticSettings):
+        raise InputError(f"settings of type {type(settings).__name__} are not for an elastic problem: give an "
+                         "ElasticSettings")
+    sol = ELASTIC_METHODS[name](problem, tol=tol, settings=settings, progress=progress, **options)
+    if method == "auto" and not sol.success and clarabel_available():
+        fb = ELASTIC_METHODS["clarabel"](problem, tol=tol)
+        return dataclasses.replace(
+            fb, message=f"auto: ipm not certified ({sol.message}); fell back to clarabel: {fb.message}",
+            solve_seconds=sol.solve_seconds + fb.solve_seconds)
+    return sol
 
 
 def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settings=None, progress=None, **options):
@@ -82,9 +108,14 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
         that report progress (ipm, viscous) and ignored by the others (HiGHS prints nothing).
     options : fields of the method's settings as keywords (an unknown keyword is an error).
     """
+    if getattr(problem, "elastic", False):
+        return _solve_elastic(problem, method, tol=tol, settings=settings, progress=progress, **options)
     name = DEFAULT_METHOD if method == "auto" else method
     if method == "auto" and not options and settings is None and problem.n_contacts < AUTO_IPM_MIN_CONTACTS:
         name = AUTO_FALLBACK
+    if name in ELASTIC_ONLY:
+        raise InputError(f"method {name!r} solves elastic contacts only: assemble the problem with stiffness=κ, "
+                         "or use one of " + ", ".join(["auto", *METHODS]))
     try:
         func, kind, reports = METHODS[name]
     except KeyError:

@@ -372,6 +372,40 @@ class ViscousSettings:
         check_backend(self.backend, ("auto", "pardiso", "cholmod", "superlu"), what=" for viscous")
 
 
+@dataclass(frozen=True)
+class ElasticSettings:
+    """The interior point and the reference of elastic contacts (:mod:`forcechain.solvers.elastic`); every field is
+    also a keyword of ``solve(problem, ...)`` on a problem assembled with ``stiffness=``."""
+
+    #: The interior point's own settings (back end, threads, regularisation, correctors, step factor, proximal ρ,
+    #: reduced and single-precision normal matrices); its active-set policy is not used (the QP's f is unique).
+    ipm: IPMSettings = field(default_factory=IPMSettings)
+    #: Cap on interior-point iterations.
+    max_iter: int = 100
+    #: The Newton polish is tried once μ (scaled) is below this, and again each time μ has fallen tenfold.
+    polish_mu: float = 1e-6
+    #: Cap on the Newton polish's steps (each: one factorisation of Gᵀ D G and conjugate gradients).
+    newton_iterations: int = 20
+    #: The springs of the open contacts in the Newton step's preconditioner, relative to k: they hold rattlers and
+    #: chain discs' sideways motion, which the contact law leaves free.
+    newton_floor: float = 1e-10
+    #: Cap on the conjugate gradients of each Newton step.
+    newton_cg_iterations: int = 60
+    #: The reference (clarabel) stops at these relative gap and feasibility tolerances.
+    reference_tol: float = 1e-11
+
+    def __post_init__(self):
+        if not isinstance(self.ipm, IPMSettings):
+            raise InputError(f"ipm = {self.ipm!r} must be an IPMSettings: give IPMSettings(...) or a dict of its fields")
+        for name in ("max_iter", "newton_iterations", "newton_cg_iterations"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise InputError(f"{name} = {v!r} must be a positive integer, e.g. 20")
+        _number("polish_mu", self.polish_mu, 0.0, 1e-6, open_low=True)
+        _number("newton_floor", self.newton_floor, 0.0, 1e-10, open_low=True, high=1e-3)
+        _number("reference_tol", self.reference_tol, 0.0, 1e-11, open_low=True, high=1e-6)
+
+
 def with_options(settings, options: dict, name: str):
     """``settings`` with the fields named in ``options`` replaced (nested settings by a dict); one-line errors."""
     if not options:
