@@ -41,6 +41,14 @@ def _stress(text, dimension: int = 2):
     return vals
 
 
+def _stiffness(text):
+    """--stiffness KAPPA: a number (checked by assemble, which names the fix)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--stiffness {text!r} is not a number: give κ > 0, e.g. 10") from None
+
+
 def _numbers(text, flag: str):
     try:
         return [float(v) for v in str(text).split(",") if v.strip()]
@@ -138,7 +146,7 @@ def cmd_solve(args) -> int:
     sample = build_sample_from_args(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        problem = assemble(sample, args.bc, _stress(args.stress, sample.dimension))
+        problem = assemble(sample, args.bc, _stress(args.stress, sample.dimension), stiffness=args.stiffness)
     for w in caught:
         print(f"forcechain: warning: {w.message}", file=sys.stderr)
     opts = _options(args.option)
@@ -157,6 +165,9 @@ def cmd_solve(args) -> int:
         print(f"  {what} {sample.n_discs}, contacts {problem.n_contacts}, active {sol.n_active} ({sol.active_fraction:.4f})")
         print(f"  strain ({comps}) = ({', '.join(f'{v:.6g}' for v in sol.strain)})")
         print(f"  stress from eq. 3      = ({', '.join(f'{v:.6g}' for v in sol.stress)})")
+        if problem.elastic:
+            print(f"  elastic contacts: κ = {problem.stiffness:g} (k = {problem.contact_stiffness:.6g}), mean overlap "
+                  f"{sol.mean_overlap:.6g} α a, coordination {sol.coordination:.4f}")
         print(f"  certificate: {'ok' if c.ok else 'FAILED'} (worst relative residual {c.worst:.2e}, tol {c.tol:g})")
         if args.out:
             print(f"  written to {args.out}")
@@ -239,6 +250,8 @@ def make_parser() -> argparse.ArgumentParser:
                     help="or: particles within D mean diameters of a box face are walls (bc walls)")
     pk.add_argument("--box", default=None, metavar="LX,LY[,LZ]", help="the box of a text file (periodic under bc "
                                                                       "periodic)")
+    s.add_argument("--stiffness", type=_stiffness, default=None, metavar="KAPPA",
+                   help="elastic contacts of stiffness level κ = k α / P (k = κ P / α); default: rigid")
     s.add_argument("--method", default="auto", choices=available_methods(), help="solver (default auto)")
     s.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
     s.add_argument("--option", action="append", metavar="KEY=VALUE", help="solver option, repeatable (e.g. xi=1/h)")

@@ -104,6 +104,7 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
                 a["source"] = s.source
             a["bc"] = p.bc.name
             a["stress"] = p.stress
+            a["stiffness"] = float(getattr(p, "stiffness", np.inf))  # κ of elastic contacts; inf: rigid
             a["method"] = solution.method
             a["status"] = solution.status
             a["message"] = solution.message
@@ -177,11 +178,18 @@ def load_solution(path, *, tol: float | None = None):
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        problem = assemble(sample, str(a["bc"]), np.asarray(a["stress"], dtype=np.float64))
+        kappa = float(a.get("stiffness", np.inf))
+        problem = assemble(sample, str(a["bc"]), np.asarray(a["stress"], dtype=np.float64),
+                           stiffness=kappa if np.isfinite(kappa) else None)
     f = d["contacts"]["force"]
     U = d["solution"]["U"]
     active = d["contacts"]["active"].astype(bool)
-    cert = certify(problem, f, U, active, float(a["tol"]) if tol is None else tol)
+    tol = float(a["tol"]) if tol is None else tol
+    if problem.elastic:
+        from .elastic import certify_elastic
+        cert = certify_elastic(problem, f, U, active, tol)
+    else:
+        cert = certify(problem, f, U, active, tol)
     traj = d.get("trajectory")
     return Solution(problem, f, U, active, str(a["method"]), str(a["status"]), str(a["message"]), cert,
                     float(a["solve_seconds"]), int(d["summary"].get("iterations", 0)), str(a["solver_version"]), traj)

@@ -139,6 +139,13 @@ class Solution:
         carrying = int(np.count_nonzero(on))
         return 2.0 * self.n_active / carrying if carrying else 0.0
 
+    @property
+    def mean_overlap(self) -> float:
+        """The mean of f_l / k over the force-carrying contacts in units of α a (docs/theory.md, "Elastic
+        contacts"); 0 for rigid contacts."""
+        from .elastic import mean_overlap
+        return mean_overlap(self.problem, self.force, self.active)
+
     def summary(self) -> dict:
         """JSON-ready summary (the keys of ``forcechain solve --json``)."""
         p = self.problem
@@ -152,6 +159,7 @@ class Solution:
             "active_fraction": self.active_fraction,
             "active_fraction_by_direction": listed(self.active_fraction_by_direction),
             "coordination": self.coordination,
+            "stiffness": p.stiffness if getattr(p, "elastic", False) else None, "mean_overlap": self.mean_overlap,
             "strain": self.strain.tolist(), "stress": self.stress.tolist(),
             "imposed_stress": p.stress.tolist(),
             "lambda": listed(self.lambdas), "direction_force": listed(self.direction_force),
