@@ -15,6 +15,7 @@ combination* of its lists::
     packing = ["run.dump"]          # packing files (LAMMPS, GSD, text; relative to this file), periodic or walls
     stress = [[1, 1, 0], [1, 0.5, 0]]   # required: imposed (σ11, σ22, σ12), compression positive; six numbers
                                         # (σ11, σ22, σ33, σ23, σ13, σ12) for 3-D samples
+    stiffness = [1, 10, 100]        # elastic contacts at these levels κ = k α / P (inf: rigid); default: rigid
     method = "auto"                 # solver (forcechain.available_methods()); default auto
     tol = 1e-8                      # certificate tolerance; default 1e-8
     save_solutions = true           # keep the full HDF5 solution of each sample; default true
@@ -58,7 +59,7 @@ BC_KINDS = {"periodic": ("periodic", "fcc-cell", "packing"), "walls": ("rectangl
             "pressure": ("rectangle", "hexagon", "fcc-block")}
 #: Keys of a campaign file, in canonical order.
 KEYS = ("name", "description", "seed", "samples", "alpha", "bc", "periodic", "rectangle", "hexagon", "fcc",
-        "packing", "stress", "method", "tol", "save_solutions", "options", "packing_options")
+        "packing", "stress", "stiffness", "method", "tol", "save_solutions", "options", "packing_options")
 #: The keyword arguments of :func:`forcechain.packing_io.read_packing` a campaign may set.
 PACKING_OPTIONS = ("cutoff", "shrink", "wall_types", "wall_distance", "format", "box", "periodic")
 REQUIRED = ("name", "seed", "samples", "bc", "stress")
@@ -109,6 +110,8 @@ class CampaignSpec:
     save_solutions: bool = True
     description: str = ""
     source: str = field(default="campaign spec", compare=False)
+    #: the contact stiffness levels κ (docs/theory.md, "Elastic contacts"); () rigid only; inf among them: rigid too
+    stiffness: tuple = ()
 
     # ------------------------------------------------------------------ forms
     def to_dict(self) -> dict:
@@ -123,6 +126,7 @@ class CampaignSpec:
             "stress": [list(s) for s in self.stress],
             "method": self.method, "tol": self.tol, "save_solutions": self.save_solutions,
             "options": options_dict(self.options),
+            **({"stiffness": list(self.stiffness)} if self.stiffness else {}),
         }
 
     def to_toml(self) -> str:
@@ -166,7 +170,8 @@ class CampaignSpec:
 
     @property
     def n_tasks(self) -> int:
-        return sum(1 if kind == "packing" else self.samples for kind, *_ in self.points)
+        per = max(len(self.stiffness), 1)
+        return per * sum(1 if kind == "packing" else self.samples for kind, *_ in self.points)
 
 
 # ---------------------------------------------------------------------- loading
@@ -314,8 +319,18 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
         raise err("stress", "is empty: give at least one load, e.g. [[1, 1, 0]]")
     _no_repeats(stress, "stress", err)
 
+    stiffness = []
+    for i, v in enumerate(_list(d.get("stiffness", []), "stiffness", err, example="[1, 10, 100]")):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise err(f"stiffness[{i}]", f"{_show(v)} is not a positive number: give levels κ = k α / P > 0, e.g. "
+                      "[1, 10, 100] (inf: rigid contacts)")
+        stiffness.append(float(v))
+    stiffness = tuple(stiffness)
+    _no_repeats(stiffness, "stiffness", err)
     method = _string(d.get("method", "auto"), "method", err, nonempty=True)
     _check_method(method, err)
+    if method == "clarabel" and any(math.isinf(k) for k in stiffness) | (not stiffness):
+        raise err("method", '"clarabel" solves elastic contacts only: give finite stiffness levels, or method "auto"')
     tol = _number(d.get("tol", CERTIFICATE_TOL), "tol", err)
     if not 0.0 < tol < 1.0:
         raise err("tol", f"{_show(d['tol'])} must be in (0, 1): the relative tolerance of the certificate, e.g. 1e-8")
@@ -354,7 +369,7 @@ def _from_dict(d: dict, src: str) -> CampaignSpec:
     spec = CampaignSpec(name=name, seed=seed, samples=samples, bc=bc, stress=stress, alpha=alpha,
                         periodic=periodic, rectangle=rectangle, hexagon=hexagon, fcc=fcc, packing=packing,
                         packing_options=popts, method=method, tol=tol, options=options, save_solutions=save,
-                        description=description, source=src)
+                        description=description, source=src, stiffness=stiffness)
     if packing and not spec.points:
         raise err("stress", "no stress matches the dimension of the packing files")
     return spec
@@ -414,7 +429,11 @@ def _check_options(method, options, err):
     if not options:
         return
     name = "ipm" if method == "auto" else method
-    kind = METHODS[name][1]
+    if name not in METHODS:  # an elastic-only method (clarabel): its settings
+        from ..solvers.settings import ElasticSettings
+        kind = ElasticSettings
+    else:
+        kind = METHODS[name][1]
     try:
         with_options(kind(), {k: v for k, v in options_dict(options).items() if k != "progress"}, name)
     except InputError as exc:

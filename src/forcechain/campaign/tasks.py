@@ -104,6 +104,8 @@ class Task:
     campaign: str
     save_solution: bool = True
     packing_options: tuple = ()
+    #: κ of elastic contacts (docs/theory.md, "Elastic contacts"); inf: rigid
+    stiffness: float = math.inf
 
     @property
     def filename(self) -> str:
@@ -150,12 +152,16 @@ def expand_tasks(spec) -> list[Task]:
     tasks = []
     for kind, dims, bc, stress in spec.points:
         geometry = geometry_key(kind, dims)
-        point = f"{geometry}/{bc}/{stress_key(stress)}"
         words = geometry_words(geometry)
-        for i in range(1 if kind == "packing" else spec.samples):  # a packing file is one sample
-            tasks.append(Task(
-                key=f"{point}/s{i:04d}", point=point, geometry=geometry, kind=kind, dims=tuple(dims), bc=bc,
-                stress=tuple(stress), sample=i, alpha=spec.alpha, seed_entropy=spec.seed,
-                spawn_key=(*words, i), method=spec.method, tol=spec.tol, options=spec.options,
-                campaign=spec.name, save_solution=spec.save_solutions, packing_options=spec.packing_options))
+        # every stiffness level solves the same samples (the seed does not depend on κ); a rigid point keeps
+        # the key it has without stiffness levels
+        for kappa in spec.stiffness or (math.inf,):
+            point = f"{geometry}/{bc}/{stress_key(stress)}" + (f"/k{_num(kappa)}" if math.isfinite(kappa) else "")
+            for i in range(1 if kind == "packing" else spec.samples):  # a packing file is one sample
+                tasks.append(Task(
+                    key=f"{point}/s{i:04d}", point=point, geometry=geometry, kind=kind, dims=tuple(dims), bc=bc,
+                    stress=tuple(stress), sample=i, alpha=spec.alpha, seed_entropy=spec.seed,
+                    spawn_key=(*words, i), method=spec.method, tol=spec.tol, options=spec.options,
+                    campaign=spec.name, save_solution=spec.save_solutions, packing_options=spec.packing_options,
+                    stiffness=kappa))
     return tasks

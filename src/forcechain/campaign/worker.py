@@ -17,6 +17,7 @@ import socket
 import tempfile
 import time
 import traceback
+import math
 import warnings
 from pathlib import Path
 
@@ -34,6 +35,8 @@ ROW_COLUMNS = (
     # 3-D samples and packings (NaN where they do not apply: the 2-D lattice's rows are the columns above)
     "dimension", "nz", "s33", "s23", "s13", "eps33", "eps23", "eps13", "af4", "af5", "af6",
     "lambda4", "lambda5", "lambda6", "F4", "F5", "F6", "coordination", "packing_file",
+    # elastic contacts (docs/theory.md, "Elastic contacts"): κ (inf: rigid) and the mean overlap in units of α a
+    "stiffness", "mean_overlap",
 )
 #: Columns that legitimately differ between two runs of the same task.
 RUN_DEPENDENT_COLUMNS = ("solve_seconds", "seconds", "host", "forcechain_version", "solver_version")
@@ -60,6 +63,7 @@ def task_inputs(task: Task) -> dict:
         "alpha": task.alpha, "sample": task.sample, "seed_entropy": task.seed_entropy,
         "seed_spawn_key": ",".join(str(w) for w in task.spawn_key), "nz": nz,
         "packing_file": str(task.dims[0]) if task.kind == "packing" else None,
+        "stiffness": float(getattr(task, "stiffness", math.inf)),
     }
     row.update({k: v for k, v in zip(names, st)})
     return row
@@ -76,7 +80,7 @@ def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -
     row.update({
         "n_discs": p.sample.n_discs, "n_contacts": p.n_contacts, "n_active": sol.n_active,
         "active_fraction": float(sol.active_fraction), "work": float(sol.work), "dimension": p.dimension,
-        "coordination": float(sol.coordination),
+        "coordination": float(sol.coordination), "mean_overlap": float(sol.mean_overlap),
         "cert_ok": bool(cert.ok), "cert_worst": float(cert.worst), "dof_balance": int(iso.dof_balance),
         "self_stress_free": iso.self_stress_free, "n_rattlers": int(iso.n_rattlers),
         "n_chain_discs": int(iso.n_chain_discs),
@@ -169,7 +173,8 @@ def run_task(task: Task) -> dict:
                 sample = read_packing(task.dims[0], **dict(task.packing_options))
             else:
                 sample = build(task.kind, task.dims, alpha=task.alpha, seed=task.seed_sequence())
-            problem = assemble(sample, task.bc, task.stress)
+            kappa = getattr(task, "stiffness", math.inf)
+            problem = assemble(sample, task.bc, task.stress, stiffness=kappa if math.isfinite(kappa) else None)
             opts = options_dict(task.options)
             opts.setdefault("progress", False)  # no per-solve bars inside the workers: the campaign has its own
             sol = solve(problem, method=task.method, tol=task.tol, **opts)

@@ -83,6 +83,12 @@ def _solve_elastic(problem, method, *, tol, settings, progress, **options):
     if settings is not None and not isinstance(settings, ElasticSettings):
         raise InputError(f"settings of type {type(settings).__name__} are not for an elastic problem: give an "
                          "ElasticSettings")
+    # the interior point's own fields (backend=, threads=, …) go to ElasticSettings.ipm
+    own = {f.name for f in dataclasses.fields(ElasticSettings)}
+    ipm_fields = {f.name for f in dataclasses.fields(IPMSettings)}
+    nested = {k: options.pop(k) for k in list(options) if k not in own and k in ipm_fields}
+    if nested:
+        options["ipm"] = {**nested, **options.get("ipm", {})}
     sol = ELASTIC_METHODS[name](problem, tol=tol, settings=settings, progress=progress, **options)
     if method == "auto" and not sol.success and clarabel_available():
         fb = ELASTIC_METHODS["clarabel"](problem, tol=tol)
