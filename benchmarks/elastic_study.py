@@ -13,7 +13,7 @@ which the first contact opens. The study prints the width σ_f/⟨f⟩ at the so
 slope c of the linear theory, σ_f/⟨f⟩ = c κ), its prediction at every κ, and the skewness of p(f) (0 for the
 Gaussian of the linear theory with uniform δ, to the central limit of the projector's sums).
 
-    nice -n 5 python benchmarks/elastic_study.py --sizes 40 80 160 --seeds 8 4 1 \\
+    nice -n 5 python benchmarks/elastic_study.py --sizes 40 80 160 --seeds 6 3 1 \\
         --out docs/results/elastic_study.json --figure docs/img/elastic_study.png
 """
 from __future__ import annotations
@@ -145,7 +145,7 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[40, 80])
     ap.add_argument("--seeds", type=int, nargs="+", default=[4, 2], help="samples per size")
     ap.add_argument("--kappas", type=float, nargs="+",
-                    default=[1e-2, 3e-2, 1e-1, 3e-1, 1, 2, 3, 5, 10, 30, 100, 300, 1e3, 3e3, 1e4, 3e4, 1e5])
+                    default=[1e-2, 1e-1, 1, 2, 3, 5, 10, 30, 100, 300, 1e3, 3e3, 1e4, 1e5])
     ap.add_argument("--out", default=None)
     ap.add_argument("--figure", default=None)
     ap.add_argument("--progress", action="store_true")
@@ -156,7 +156,7 @@ def main(argv=None):
     for L, n in zip(a.sizes, a.seeds):
         for seed in range(1, n + 1):
             t = time.perf_counter()
-            rows.append(run(L, seed, kappas, a.progress or None))
+            rows.append(run(L, seed, kappas, True if a.progress else False))
             print(f"L = {L} seed {seed}: {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
     summary = summarise(rows, kappas)
     print_table(summary, kappas)

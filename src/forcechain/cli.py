@@ -215,7 +215,7 @@ def cmd_plot(args) -> int:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    from .solvers import available_methods
+    from .solvers import available_methods, elastic_methods
 
     p = argparse.ArgumentParser(prog="forcechain", description="Exact equilibrium of rigid disc packings (Ouaguenouni & Roux).")
     p.add_argument("--version", action="version", version=f"forcechain {__version__}")
@@ -252,7 +252,8 @@ def make_parser() -> argparse.ArgumentParser:
                                                                       "periodic)")
     s.add_argument("--stiffness", type=_stiffness, default=None, metavar="KAPPA",
                    help="elastic contacts of stiffness level κ = k α / P (k = κ P / α); default: rigid")
-    s.add_argument("--method", default="auto", choices=available_methods(), help="solver (default auto)")
+    s.add_argument("--method", default="auto", choices=list(dict.fromkeys(available_methods() + elastic_methods())),
+                   help="solver (default auto; clarabel: the reference of --stiffness)")
     s.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
     s.add_argument("--option", action="append", metavar="KEY=VALUE", help="solver option, repeatable (e.g. xi=1/h)")
     s.add_argument("--progress", dest="progress", action="store_true", default=None, help="force a progress bar")

@@ -524,8 +524,8 @@ def _no_repeats(vals, key, err):
 
 
 def _check_method(method, err):
-    from ..solvers import available_methods
-    names = available_methods()
+    from ..solvers import available_methods, elastic_methods
+    names = list(dict.fromkeys(available_methods() + elastic_methods()))
     if method not in names:
         raise err("method", f"{_show(method)} is unknown{_close(method, names)}: use one of {', '.join(names)}")
     module = {"viscous": "viscous", "ipm": "ipm"}.get(method)

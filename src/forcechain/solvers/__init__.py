@@ -31,7 +31,7 @@ from .highs import solve_highs
 from .settings import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
                        ViscousSettings)
 
-__all__ = ["solve", "available_methods", "METHODS", "IPMSettings", "HighsSettings", "ViscousSettings",
+__all__ = ["solve", "available_methods", "elastic_methods", "METHODS", "IPMSettings", "HighsSettings", "ViscousSettings",
            "ExactSettings", "RepairSettings", "PardisoSettings", "SweepSettings"]
 
 
@@ -63,7 +63,13 @@ AUTO_IPM_MIN_CONTACTS = 1000
 
 
 def available_methods() -> list[str]:
-    return ["auto", *METHODS, *(m for m in ELASTIC_ONLY if m not in METHODS)]
+    """The methods of rigid contacts (:func:`elastic_methods`: those of a problem assembled with ``stiffness=``)."""
+    return ["auto", *METHODS]
+
+
+def elastic_methods() -> list[str]:
+    """The methods of elastic contacts: "auto", "ipm" and the reference "clarabel" (an optional extra)."""
+    return ["auto", "ipm", *ELASTIC_ONLY]
 
 
 #: The methods of elastic contacts (a problem assembled with ``stiffness=``; docs/theory.md, "Elastic contacts"):

@@ -25,9 +25,10 @@ from ...version import __version__
 from ..ipm.driver import _openblas, _progress_bar, normal_equations_for
 from ..ipm.matrices import NormalMatrices
 from ..ipm.state import ScaledProblem, starting_point
-from ..ipm.step import factorise, newton_step
+from ..ipm.step import newton_step
+from ..linalg import PardisoError
 from ..settings import ElasticSettings, with_options
-from .newton import newton_polish
+from .newton import factorise, newton_polish
 
 __all__ = ["solve_elastic_ipm", "solution_of"]
 
@@ -96,7 +97,14 @@ def _run(problem, ne, st: ElasticSettings, tol, start, progress, t0) -> Solution
             r_d = scaled.h0 + rho * f - ne.G(U) - s
             s_prox = s + ipm_st.proximal * f
             D = f / s_prox
-            failure = factorise(mat, D, ipm_st.regularization, it)
+            failure = None
+            for boost in (1.0, 1e2, 1e4):  # a pivot lost to rounding: the regularisation raised, as the rigid one
+                try:
+                    factorise(mat, D, max(ipm_st.regularization, 1e-16) * boost)
+                    failure = None
+                    break
+                except (PardisoError, np.linalg.LinAlgError, RuntimeError) as exc:
+                    failure = exc
             if failure is not None:
                 break
             atol = ipm_st.reduced_cg_tol * mu if mat.cg_refined else 0.0

@@ -18,7 +18,19 @@ import numpy as np
 
 from ..linalg import PardisoError, pcg
 
-__all__ = ["NewtonResult", "newton_polish"]
+__all__ = ["NewtonResult", "newton_polish", "factorise"]
+
+
+def factorise(mat, D, regularization: float) -> None:
+    """Factorise ``Gᵀ D G + r·diag`` on ``mat`` (a :class:`NormalEquations`), with 1 on the diagonal of an unknown
+    no contact touches (the ε12 of a network without oblique contacts, say: free, and unloaded where the load can
+    be carried), which would otherwise be a zero pivot."""
+    data = mat.assemble(D)
+    pos = mat.diagonal_positions
+    diag = data[pos] * (1.0 + regularization)
+    diag[diag <= 0.0] = 1.0
+    data[pos] = diag
+    mat.factor_values(data)
 
 
 @dataclass(frozen=True)
@@ -67,7 +79,7 @@ def newton_polish(ne, scaled, k: float, U0, settings, tol: float, active=None) -
             break  # no contact in overlap: a load the set cannot carry (the interior point must decide it)
         DA = np.where(A, k, 0.0)
         try:
-            ne.assemble_factor(np.where(A, k, settings.newton_floor * k), reg)
+            factorise(ne, np.where(A, k, settings.newton_floor * k), reg)
         except (PardisoError, np.linalg.LinAlgError, RuntimeError):
             break
         apply = lambda x: ne.GT(DA * ne.G(x))  # noqa: E731
