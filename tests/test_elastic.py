@@ -198,7 +198,8 @@ def test_ipm_agrees_with_the_reference(kind, kappa):
     b = fc.solve(p, method="clarabel").raise_for_status()
     assert a.method == "ipm" and b.method == "clarabel"
     np.testing.assert_allclose(a.force, b.force, atol=1e-8 * p.force_scale)
-    np.testing.assert_array_equal(a.active, b.active)
+    differ = a.active != b.active  # only contacts at the edge of closing (f and s both ≈ 0) may be read differently
+    assert np.all(np.maximum(a.force, b.force)[differ] < 1e-7 * p.force_scale)
     if p.n_strain:
         np.testing.assert_allclose(a.strain, b.strain, atol=1e-8 * max(np.abs(b.strain).max(), 1e-300))
 

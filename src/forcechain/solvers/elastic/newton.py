@@ -78,9 +78,13 @@ def newton_polish(ne, scaled, k: float, U0, settings, tol: float, active=None) -
         if not A.any():
             break  # no contact in overlap: a load the set cannot carry (the interior point must decide it)
         DA = np.where(A, k, 0.0)
-        try:
-            factorise(ne, np.where(A, k, settings.newton_floor * k), reg)
-        except (PardisoError, np.linalg.LinAlgError, RuntimeError):
+        for floor in (settings.newton_floor, 1e2 * settings.newton_floor, 1e4 * settings.newton_floor):
+            try:  # a floppy motion's pivot lost to rounding: the floor raised (the CG below stays exact)
+                factorise(ne, np.where(A, k, floor * k), reg)
+                break
+            except (PardisoError, np.linalg.LinAlgError, RuntimeError):
+                floor = None
+        if floor is None:
             break
         apply = lambda x: ne.GT(DA * ne.G(x))  # noqa: E731
         dU = ne.solve_regularised(r)

@@ -8,8 +8,9 @@ In scaled units (forces by f_s, lengths by h_s, ρ_k = f_s/(k h_s)) clarabel sol
     minimise ½ ρ_k f·f + h0·f   subject to  Gᵀ f = F (zero cone),  −f + t = 0, t ≥ 0 (nonnegative cone)
 
 and U is minus the multiplier of the equality (its stationarity reads ``ρ_k f + h0 − G U − t' = 0``, t' ≥ 0
-the gap left after deflection). If its answer misses the certificate's tolerance, the Newton polish
-(:mod:`.newton`) is run from its U, and the message says so.
+the gap left after deflection). Unless its answer is within a thousandth of the certificate's tolerance, the
+Newton polish (:mod:`.newton`) is run from its U and its set, and the better of the two is kept (the message
+says which).
 """
 from __future__ import annotations
 
@@ -61,18 +62,19 @@ def solve_elastic_reference(problem, *, tol: float = CERTIFICATE_TOL, settings: 
     cs.tol_ktratio = 1e-8
     out = clarabel.DefaultSolver(P, sc.h0.copy(), A, b, cones, cs).solve()
     f = np.asarray(out.x, dtype=np.float64)
-    U = -np.asarray(out.z, dtype=np.float64)[:m]
+    z = np.asarray(out.z, dtype=np.float64)
+    U, gap = -z[:m], z[m:]  # gap: the multiplier of f ≥ 0, the gap left after deflection
     version = f"clarabel {clarabel.__version__}"
     what = f"clarabel {out.status} in {out.iterations} iterations"
     done = dict(method="clarabel", version=version, t0=t0, tol=tol, iterations=int(out.iterations))
     sol = solution_of(problem, np.maximum(f, 0.0) * fs, U * hs, message=what, **done)
-    if sol.success:
-        return sol
+    if sol.success and sol.certificate.worst <= 1e-3 * tol:
+        return sol  # else polished: clarabel's answers sit just inside the tolerance (its own are ~1e-11 on gaps)
     ne = normal_equations_for(problem, st.ipm)
     try:
-        res = newton_polish(ne, sc, k, U, st, tol)
+        res = newton_polish(ne, sc, k, U, st, tol, active=f > gap)
     finally:
         ne.free()
     pol = solution_of(problem, res.f * fs, res.U * hs, message=f"{what} (worst relative residual "
                       f"{sol.certificate.worst:.1e}), then Newton polish in {res.iterations} step(s)", **done)
-    return pol if pol.success or pol.certificate.worst < sol.certificate.worst else sol
+    return pol if pol.certificate.worst < sol.certificate.worst else sol
