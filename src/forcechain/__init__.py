@@ -19,7 +19,9 @@ from .mechanics import (check_sustainable, direction_forces_from_stress, strain_
 from .problem import Problem, assemble
 from .solution import Solution
 from .solvers import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
-                      ViscousSettings, available_methods, solve)
+                      ViscousSettings, available_methods, elastic_methods, solve)
+from .solvers.elastic import solve_stiffness_sweep
+from .solvers.settings import ElasticSettings
 from .solvers.sweep import biaxial_stresses, solve_load_sweep
 
 
@@ -38,5 +40,5 @@ __all__ = [
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
     "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "PardisoSettings",
-    "SweepSettings",
+    "SweepSettings", "ElasticSettings", "elastic_methods", "solve_stiffness_sweep",
 ]

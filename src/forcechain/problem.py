@@ -396,8 +396,8 @@ def check_stiffness(stiffness, stress, dim: int) -> float:
         raise InputError(f"stiffness = {stiffness!r} is not a number: give the level κ = k α / P > 0, or None for "
                          "rigid contacts") from None
     if not kappa > 0:  # also NaN
-        raise InputError(f"stiffness = {stiffness!r} must be positive (κ = k α / P, docs/theory.md, \"Elastic "
-                         "contacts\"): give κ > 0, or None (math.inf) for rigid contacts")
+        raise InputError(f"stiffness = {stiffness!r} must be positive (κ = k α / P, "
+                         "docs/theory.md, \"Elastic contacts\"): give κ > 0, or None (math.inf) for rigid contacts")
     if math.isfinite(kappa) and not float(np.sum(stress[:dim])) > 0:
         raise InputError(f"stiffness = {kappa:g} needs a compressive mean stress P > 0 (κ = k α / P), and the stress "
                          f"{tuple(float(v) for v in stress)} has P = {float(np.sum(stress[:dim])) / dim:g}: "
