@@ -235,8 +235,8 @@ def test_cli_prints_one_line_and_touches_no_store(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0] == (
         f"forcechain: error: {bad}: samplez: unknown key (did you mean 'samples'?); the keys are name, description, "
-        "seed, samples, alpha, bc, periodic, rectangle, hexagon, fcc, packing, stress, method, tol, save_solutions, options, "
-        "packing_options")
+        "seed, samples, alpha, bc, periodic, rectangle, hexagon, fcc, packing, stress, stiffness, method, tol, save_solutions, "
+        "options, packing_options")
     assert not store.exists()
 
 
