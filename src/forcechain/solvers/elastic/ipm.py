@@ -49,20 +49,23 @@ def solution_of(problem, f, U, *, method: str, version: str, message: str, t0: f
 
 
 def solve_elastic_ipm(problem, *, tol: float = CERTIFICATE_TOL, settings: ElasticSettings | None = None,
-                      start=None, progress=None, **options) -> Solution:
+                      start=None, progress=None, normal_equations=None, **options) -> Solution:
     """Solve the QP pair of an elastic ``problem`` by the interior point and the Newton polish.
 
     ``start``: a (force, U) pair of a nearby solution (another κ of the same sample): the Newton polish is tried
     from its U first (a sweep over κ), the interior point only if that fails. ``options``: fields of
-    :class:`ElasticSettings` (``ipm=`` a dict of IPMSettings fields)."""
+    :class:`ElasticSettings` (``ipm=`` a dict of IPMSettings fields). ``normal_equations``: the analysed
+    :class:`NormalEquations` of the same sample and bc (a sweep over κ shares one)."""
     t0 = time.perf_counter()
     st = with_options(settings or ElasticSettings(), options, "ipm")
-    ne = normal_equations_for(problem, st.ipm)
+    own = normal_equations is None
+    ne = normal_equations_for(problem, st.ipm) if own else normal_equations
     try:
         with _openblas().limit(limits=1):
             return _run(problem, ne, st, tol, start, progress, t0)
     finally:
-        ne.free()
+        if own:
+            ne.free()
 
 
 def _run(problem, ne, st: ElasticSettings, tol, start, progress, t0) -> Solution:
