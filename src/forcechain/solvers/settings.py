@@ -384,8 +384,13 @@ class ElasticSettings:
     max_iter: int = 100
     #: The Newton polish is tried once μ (scaled) is below this, and again each time μ has fallen tenfold.
     polish_mu: float = 1e-6
-    #: Cap on the Newton polish's steps (each: one factorisation of Gᵀ D G and conjugate gradients).
+    #: Cap on the Newton polish's steps (each: one factorisation of Gᵀ D G and conjugate gradients, about one
+    #: interior-point iteration's cost) once μ < 1e-12, or when no interior point follows.
     newton_iterations: int = 20
+    #: ... and on the polish tried at a larger μ or from a given start: a polish that has not converged by then
+    #: costs more than the interior-point iterations that give it a better set (a ten-κ sweep at n = 12 544:
+    #: 5.6× the rigid solve with 20 steps, docs/benchmarks.md, "Elastic contacts").
+    early_newton_iterations: int = 4
     #: The springs of the open contacts in the Newton step's preconditioner, relative to k: they hold rattlers and
     #: chain discs' sideways motion, which the contact law leaves free.
     newton_floor: float = 1e-10
@@ -397,7 +402,7 @@ class ElasticSettings:
     def __post_init__(self):
         if not isinstance(self.ipm, IPMSettings):
             raise InputError(f"ipm = {self.ipm!r} must be an IPMSettings: give IPMSettings(...) or a dict of its fields")
-        for name in ("max_iter", "newton_iterations", "newton_cg_iterations"):
+        for name in ("max_iter", "newton_iterations", "early_newton_iterations", "newton_cg_iterations"):
             v = getattr(self, name)
             if not (isinstance(v, (int, np.integer)) and v >= 1):
                 raise InputError(f"{name} = {v!r} must be a positive integer, e.g. 20")

@@ -77,7 +77,8 @@ def _run(problem, ne, st: ElasticSettings, tol, start, progress, t0) -> Solution
     done = dict(method="ipm", version=version, t0=t0, tol=tol)
     last = None
     if start is not None:
-        res = newton_polish(ne, scaled, k, np.asarray(start[1], dtype=np.float64) / hs, st, tol)
+        res = newton_polish(ne, scaled, k, np.asarray(start[1], dtype=np.float64) / hs, st, tol,
+                            max_steps=st.early_newton_iterations)
         sol = solution_of(problem, res.f * fs, res.U * hs, message=f"Newton polish from the given start: "
                           f"{res.iterations} step(s)", iterations=res.iterations, **done)
         if sol.success:
@@ -133,7 +134,8 @@ def _run(problem, ne, st: ElasticSettings, tol, start, progress, t0) -> Solution
                         return sol
                 matrices.free()  # the polish factorises the whole matrix
                 matrices.current = ne
-                res = newton_polish(ne, scaled, k, U, st, tol, active=f > s)
+                res = newton_polish(ne, scaled, k, U, st, tol, active=f > s,
+                                    max_steps=st.newton_iterations if mu < 1e-12 else st.early_newton_iterations)
                 sol = solution_of(problem, res.f * fs, res.U * hs,
                                   message=f"interior point: μ = {mu:.1e} after {it} iterations, Newton polish in "
                                           f"{res.iterations} step(s)", iterations=it,

@@ -45,12 +45,14 @@ class NewtonResult:
     converged: bool
 
 
-def newton_polish(ne, scaled, k: float, U0, settings, tol: float, active=None) -> NewtonResult:
+def newton_polish(ne, scaled, k: float, U0, settings, tol: float, active=None, max_steps: int | None = None) -> NewtonResult:
     """Minimise the scaled energy from ``U0`` (``ne``: the problem's :class:`NormalEquations`; ``k``: the scaled
     stiffness k h_s / f_s; ``settings``: :class:`ElasticSettings`; ``tol``: the certificate's tolerance).
 
     ``active``: the set of the first step (the interior point's f/s > 1) instead of the overlaps of U0, which
-    near the rigid limit are of the order of f/k and change sign under U0's own error."""
+    near the rigid limit are of the order of f/k and change sign under U0's own error. ``max_steps``: at most
+    this many steps (default ``settings.newton_iterations``)."""
+    cap = settings.newton_iterations if max_steps is None else int(max_steps)
     U = np.array(U0, dtype=np.float64)
     h0, F, scale = scaled.h0, scaled.F, scaled.primal_scale
     target = 1e-2 * tol
@@ -68,12 +70,12 @@ def newton_polish(ne, scaled, k: float, U0, settings, tol: float, active=None) -
         f = np.where(A, k * (ne.G(U) - h0), 0.0)
     last_A = None
     err = np.inf
-    for it in range(settings.newton_iterations + 1):
+    for it in range(cap + 1):
         r = F - ne.GT(f)
         err = float(np.max(np.abs(r) / scale))
         if err <= target and last_A is not None and np.array_equal(A, last_A):
             return NewtonResult(f, U, it, err, True)
-        if it == settings.newton_iterations:
+        if it == cap:
             break
         if not A.any():
             break  # no contact in overlap: a load the set cannot carry (the interior point must decide it)
