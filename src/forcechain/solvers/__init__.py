@@ -31,7 +31,7 @@ from .highs import solve_highs
 from .settings import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
                        ViscousSettings)
 
-__all__ = ["solve", "available_methods", "METHODS", "IPMSettings", "HighsSettings", "ViscousSettings",
+__all__ = ["solve", "available_methods", "elastic_methods", "METHODS", "IPMSettings", "HighsSettings", "ViscousSettings",
            "ExactSettings", "RepairSettings", "PardisoSettings", "SweepSettings"]
 
 
@@ -63,7 +63,45 @@ AUTO_IPM_MIN_CONTACTS = 1000
 
 
 def available_methods() -> list[str]:
+    """The methods of rigid contacts (:func:`elastic_methods`: those of a problem assembled with ``stiffness=``)."""
     return ["auto", *METHODS]
+
+
+def elastic_methods() -> list[str]:
+    """The methods of elastic contacts: "auto", "ipm" and the reference "clarabel" (an optional extra)."""
+    return ["auto", "ipm", *ELASTIC_ONLY]
+
+
+#: The methods of elastic contacts (a problem assembled with ``stiffness=``; docs/theory.md, "Elastic contacts"):
+#: "auto" and "ipm" are the interior point with the diagonal 1/k term, "clarabel" the reference (optional extra).
+ELASTIC_ONLY = ("clarabel",)
+
+
+def _solve_elastic(problem, method, *, tol, settings, progress, **options):
+    """An elastic problem's method: "auto"/"ipm", or "clarabel"; "auto" falls back to clarabel (when installed)
+    if the interior point's answer is not certified."""
+    from .elastic import ELASTIC_METHODS, clarabel_available
+    from .settings import ElasticSettings
+    name = "ipm" if method == "auto" else method
+    if name not in ELASTIC_METHODS:
+        raise InputError(f"method {method!r} solves rigid contacts only, and this problem has stiffness = "
+                         f"{problem.stiffness:g}: use method 'auto', 'ipm' or 'clarabel'")
+    if settings is not None and not isinstance(settings, ElasticSettings):
+        raise InputError(f"settings of type {type(settings).__name__} are not for an elastic problem: give an "
+                         "ElasticSettings")
+    # the interior point's own fields (backend=, threads=, …) go to ElasticSettings.ipm
+    own = {f.name for f in dataclasses.fields(ElasticSettings)}
+    ipm_fields = {f.name for f in dataclasses.fields(IPMSettings)}
+    nested = {k: options.pop(k) for k in list(options) if k not in own and k in ipm_fields}
+    if nested:
+        options["ipm"] = {**nested, **options.get("ipm", {})}
+    sol = ELASTIC_METHODS[name](problem, tol=tol, settings=settings, progress=progress, **options)
+    if method == "auto" and not sol.success and clarabel_available():
+        fb = ELASTIC_METHODS["clarabel"](problem, tol=tol)
+        return dataclasses.replace(
+            fb, message=f"auto: ipm not certified ({sol.message}); fell back to clarabel: {fb.message}",
+            solve_seconds=sol.solve_seconds + fb.solve_seconds)
+    return sol
 
 
 def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settings=None, progress=None, **options):
@@ -82,9 +120,14 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
         that report progress (ipm, viscous) and ignored by the others (HiGHS prints nothing).
     options : fields of the method's settings as keywords (an unknown keyword is an error).
     """
+    if getattr(problem, "elastic", False):
+        return _solve_elastic(problem, method, tol=tol, settings=settings, progress=progress, **options)
     name = DEFAULT_METHOD if method == "auto" else method
     if method == "auto" and not options and settings is None and problem.n_contacts < AUTO_IPM_MIN_CONTACTS:
         name = AUTO_FALLBACK
+    if name in ELASTIC_ONLY:
+        raise InputError(f"method {name!r} solves elastic contacts only: assemble the problem with stiffness=κ, "
+                         "or use one of " + ", ".join(["auto", *METHODS]))
     try:
         func, kind, reports = METHODS[name]
     except KeyError:
