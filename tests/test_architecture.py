@@ -37,7 +37,7 @@ ALLOWED = {
     "export": _CORE | {"io", "analysis"},
     "plotting": _CORE | {"io", "analysis"},
     "reproduce": _CORE | {"io", "analysis", "campaign", "plotting", "export"} | _SOLVERS,
-    "studies": _CORE | {"io", "analysis", "campaign", "plotting", "reproduce"} | _SOLVERS,
+    "studies": _CORE | {"io", "analysis", "campaign", "plotting"} | _SOLVERS,
     "greens": _CORE | {"io", "analysis"} | _SOLVERS,
 }
 

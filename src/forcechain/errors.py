@@ -35,3 +35,11 @@ class SmallCellWarning(UserWarning):
 
 class CornerStrutWarning(UserWarning):
     """Rigid walls on a rectangle: lattice lines cut the corners into short wall-to-wall struts."""
+
+
+def quiet_ensemble_warnings() -> None:
+    """Inside ``warnings.catch_warnings()``: silence the small-cell and marginal-load warnings, which an ensemble
+    (a reproduction, a study) would otherwise print once per sample."""
+    import warnings
+    warnings.simplefilter("ignore", SmallCellWarning)
+    warnings.simplefilter("ignore", MarginalLoadWarning)

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError, SolverError
+from ..errors import quiet_ensemble_warnings as quiet_warnings
 from .scales import campaign_specs, family, get_scale
 
 if TYPE_CHECKING:
@@ -111,11 +112,6 @@ def _campaign_api():
     return run_campaign, load_summary
 
 
-def quiet_warnings():
-    """Inside ``warnings.catch_warnings()``: silence the small-cell and marginal-load warnings of the ensembles."""
-    from ..errors import MarginalLoadWarning, SmallCellWarning
-    warnings.simplefilter("ignore", SmallCellWarning)
-    warnings.simplefilter("ignore", MarginalLoadWarning)
 
 
 def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) -> Campaigns:

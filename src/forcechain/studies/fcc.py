@@ -130,11 +130,11 @@ def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) ->
 
     from ..campaign import load_spec, load_summary, run_campaign
     from ..campaign.executor import cluster
-    from ..reproduce.run import quiet_warnings
+    from ..errors import quiet_ensemble_warnings
     out = Path(out)
     specs = {}
     with warnings.catch_warnings():
-        quiet_warnings()
+        quiet_ensemble_warnings()
         for name, d in campaign_specs(scale).items():
             specs[name] = load_spec(d, source=f"study fcc {name}")
         total = sum(s.n_tasks for s in specs.values())
