@@ -16,8 +16,8 @@ from .mechanics import (check_sustainable, direction_forces_from_stress, strain_
                         stress_from_direction_forces)
 from .problem import Problem, assemble
 from .solution import Solution
-from .solvers import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
-                      ViscousSettings, available_methods, solve)
+from .solvers import (ExactSettings, FaceSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings,
+                      SweepSettings, ViscousSettings, available_methods, solve)
 from .solvers.sweep import biaxial_stresses, solve_load_sweep
 
 
@@ -34,6 +34,6 @@ __all__ = [
     "stress_from_direction_forces", "strain_from_lambdas",
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
-    "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "PardisoSettings",
-    "SweepSettings",
+    "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "FaceSettings",
+    "PardisoSettings", "SweepSettings",
 ]

@@ -25,14 +25,17 @@ class Isostaticity:
     """Counts of the force-carrying structure.
 
     ``dof_balance = n_active − (n_dof_loaded − n_chain − n_single)``: zero when
-    the only mechanisms of the active network are the sideways slides of discs
+    the only mechanisms of the active network are rattlers and the sideways slides of discs
     held on one line (docs/theory.md, "Identities that hold sample by sample"), negative by the number of further
-    mechanisms: a global translation when the pinned disc is itself a chain
-    disc or a rattler, and, on a free boundary, pairs of perimeter discs
-    balanced by the lattice-aligned load with fewer contacts. Positive would mean
-    a self-stress. ``self_stress_free`` is the rank test (rank G_C = N*): dense
-    when ``n_active ≤ RANK_TEST_MAX``, or proved by the nonsingular bordered
-    factorisation of the exact solve; None when neither was done.
+    mechanisms (on a free boundary, pairs of perimeter discs balanced by the lattice-aligned load with
+    fewer contacts, say), positive by the number of self-stresses when there is no further mechanism.
+    The gauge pins are counted as the rigid motions they remove, not as fixed discs: a pinned disc (periodic
+    cells: disc 0; pressure: discs A and B) is a loaded, chain, single or rattler disc like any other, and
+    ``n_dof_loaded`` is the degrees of freedom of the loaded discs (two each, plus the strain) less the
+    ``n_gauge`` rigid motions. ``self_stress_free`` is the rank test (rank G_C = N*): dense
+    when ``n_active ≤ RANK_TEST_MAX``, proved by the nonsingular bordered
+    factorisation of the exact solve, or ``n_self_stresses == 0`` of the rank-revealing factorisation of the
+    optimal face (:mod:`forcechain.solvers.exact.face`); None when none was done.
     """
 
     n_active: int
@@ -69,7 +72,11 @@ class Certificate:
 
 
 def active_structure(problem, active: np.ndarray) -> dict:
-    """Per-disc structure of the active network: counts per direction and line discs."""
+    """Per-disc structure of the active network: counts per direction and line discs.
+
+    ``movable``: the discs with degrees of freedom of their own, the gauge-pinned ones included (every disc
+    but the wall discs): a pinned disc held on one line slides sideways like any other, and the pins only
+    remove the rigid motions (counted in :func:`isostaticity` by ``problem.n_gauge``)."""
     n = problem.sample.n_discs
     k = problem.contact_dir[active] - 1
     per_dir = np.zeros((n, 3), dtype=np.int64)
@@ -77,7 +84,8 @@ def active_structure(problem, active: np.ndarray) -> dict:
     np.add.at(per_dir, (problem.contact_j[active], k), 1)
     total = per_dir.sum(axis=1)
     ndirs = (per_dir > 0).sum(axis=1)
-    movable = (problem.disc_dof >= 0).any(axis=1)
+    # a disc without any free component is a wall disc, unless the problem pins its gauge on it
+    movable = (problem.disc_dof >= 0).any(axis=1) | (problem.n_gauge > 0)
     line = movable & (ndirs == 1)
     return {"per_dir": per_dir, "total": total, "line": line,
             "line_dir": np.argmax(per_dir, axis=1), "movable": movable}
@@ -91,7 +99,8 @@ def isostaticity(problem, active: np.ndarray, self_stress_free: bool | None = No
     chain = line & (total == 2)
     single = line & (total == 1)
     rattlers = movable & (total == 0)
-    ndof = int((problem.disc_dof[loaded] >= 0).sum()) + problem.n_strain
+    # two components per loaded disc, the strain, less the rigid motions the gauge pins remove
+    ndof = 2 * int(loaded.sum()) + problem.n_strain - problem.n_gauge
     n_active = int(active.sum())
     balance = n_active - (ndof - int(chain.sum()) - int(single.sum()))
     free_ss = self_stress_free

@@ -94,6 +94,9 @@ def cmd_solve(args) -> int:
     sol = solve(problem, method=args.method, tol=args.tol, **opts)
     if args.out:
         write_solution(sol, args.out, extra={"command": " ".join(sys.argv)})
+    note = uniqueness_warning(sol)
+    if note:
+        print(f"forcechain: warning: {note}", file=sys.stderr)
     if args.json:
         print(to_json(sol.summary()))
     else:
@@ -109,6 +112,26 @@ def cmd_solve(args) -> int:
         print(f"forcechain: error: solution not certified: {sol.message}", file=sys.stderr)
         return EXIT_UNCERTIFIED
     return 0
+
+
+def uniqueness_warning(sol) -> str:
+    """The one-line warning of a certified answer that is not unique or not exact ("" when there is none)."""
+    if not sol.success:
+        return ""
+    parts = []
+    if sol.forces_unique is False:
+        parts.append(f"the forces are not unique ({sol.n_self_stresses} self-stress(es) on the active set): the "
+                     "forces of least norm on the optimal face are given")
+    if sol.strain_unique is False:
+        free = [f"{name} ∈ [{lo:.6g}, {hi:.6g}]" for name, (lo, hi) in zip(("ε11", "ε22", "ε12"), sol.strain_range)
+                if hi > lo] if sol.strain_range is not None else []
+        parts.append("the strain is not unique" + (f" ({', '.join(free)})" if free else " (its range was not computed)"))
+    if not sol.exact:
+        parts.append("the forces are the method's own iterate, within the certificate's tolerance of the exact "
+                     "ones, not an exact solve")
+    if not parts:
+        return ""
+    return "; ".join(parts) + ' (docs/theory.md, "When the answer is not unique")'
 
 
 def cmd_campaign_run(args) -> int:

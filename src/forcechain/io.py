@@ -11,7 +11,10 @@ Layout (``forcechain solve --out`` and every campaign sample file):
 * root attributes: every input (sample kind, dims, spacing, alpha, seed, bc,
   stress, method, tol), the summary numbers (JSON in ``summary``), the
   certificate (JSON in ``certificate``) and provenance (package, solver and
-  dependency versions, host, time), plus any ``extra`` attributes given.
+  dependency versions, host, time), plus any ``extra`` attributes given;
+  the uniqueness of the answer (docs/theory.md, "When the answer is not unique"): ``exact`` (bool),
+  ``forces_unique`` and ``strain_unique`` (int8: 1 true, 0 false, −1 not decided), ``n_self_stresses``
+  (−1 when not counted), ``strain_range`` ((3, 2) float64, NaN when not computed) and ``uniqueness`` (text).
 
 :func:`solution_arrays` turns any of the package's ways of holding a solution
 (a :class:`~forcechain.solution.Solution`, the dict of :func:`read_h5`, a path
@@ -94,6 +97,13 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
             a["tol"] = solution.certificate.tol
             a["solver_version"] = solution.solver_version
             a["solve_seconds"] = solution.solve_seconds
+            a["exact"] = bool(solution.exact)
+            a["forces_unique"] = _tristate(solution.forces_unique)
+            a["strain_unique"] = _tristate(solution.strain_unique)
+            a["n_self_stresses"] = np.int64(-1 if solution.n_self_stresses is None else solution.n_self_stresses)
+            a["strain_range"] = (np.full((3, 2), np.nan) if solution.strain_range is None
+                                 else np.asarray(solution.strain_range, dtype=np.float64))
+            a["uniqueness"] = solution.uniqueness
             a["summary"] = to_json(summ)
             a["certificate"] = to_json(solution.certificate.as_dict())
             for k, v in provenance().items():
@@ -105,6 +115,14 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def _tristate(v) -> np.int8:
+    return np.int8(-1 if v is None else int(bool(v)))
+
+
+def _from_tristate(v):
+    return None if v is None or int(v) < 0 else bool(int(v))
 
 
 def read_h5(path) -> dict:
@@ -160,8 +178,14 @@ def load_solution(path, *, tol: float | None = None):
     active = d["contacts"]["active"].astype(bool)
     cert = certify(problem, f, U, active, float(a["tol"]) if tol is None else tol)
     traj = d.get("trajectory")
+    # the uniqueness record (files of forcechain 0.2.0 on; older files: not decided, not known to be exact)
+    n_ss = int(a.get("n_self_stresses", -1))
+    rng = np.asarray(a.get("strain_range", np.full((3, 2), np.nan)), dtype=np.float64)
     return Solution(problem, f, U, active, str(a["method"]), str(a["status"]), str(a["message"]), cert,
-                    float(a["solve_seconds"]), int(d["summary"].get("iterations", 0)), str(a["solver_version"]), traj)
+                    float(a["solve_seconds"]), int(d["summary"].get("iterations", 0)), str(a["solver_version"]), traj,
+                    bool(a.get("exact", False)), _from_tristate(a.get("forces_unique")), None if n_ss < 0 else n_ss,
+                    _from_tristate(a.get("strain_unique")), None if np.isnan(rng).any() else rng,
+                    str(a.get("uniqueness", "not recorded in this file")))
 
 
 # --------------------------------------------------------------------------- one view of a solution

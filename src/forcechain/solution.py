@@ -28,6 +28,16 @@ class Solution:
     solve_seconds : wall time; iterations : solver iterations (steps for viscous).
     solver_version : e.g. "highspy 1.16.0".
     trajectory : optional record (dict of arrays) of an iterative method.
+    exact : True when the forces come from an exact solve (on the active set, or the least-norm point of the
+        optimal face), False when they are a method's own iterate certified as it is (within ``tol`` of the
+        exact answer, not at rounding), or not certified.
+    forces_unique : True, False, or None (not decided; ``uniqueness`` says why).
+    n_self_stresses : |C| − rank G_C on the active set C (the dimension of the forces' freedom on it), None
+        when not counted.
+    strain_unique : whether ``strain`` is the same at every optimum (None: not decided).
+    strain_range : (3, 2) [min, max] of each component of ``strain`` over the optimal face (equal bounds where
+        unique), None when not computed.
+    uniqueness : how the four were decided, or why not (docs/theory.md, "When the answer is not unique").
     """
 
     problem: object
@@ -42,6 +52,12 @@ class Solution:
     iterations: int
     solver_version: str
     trajectory: dict | None = field(default=None)
+    exact: bool = False
+    forces_unique: bool | None = None
+    n_self_stresses: int | None = None
+    strain_unique: bool | None = None
+    strain_range: np.ndarray | None = None
+    uniqueness: str = "not decided"
 
     @property
     def success(self) -> bool:
@@ -129,4 +145,44 @@ class Solution:
             "method": self.method, "status": self.status, "message": self.message,
             "success": self.success, "solve_seconds": self.solve_seconds,
             "iterations": self.iterations, "solver_version": self.solver_version,
+            "exact": bool(self.exact), "forces_unique": self.forces_unique, "n_self_stresses": self.n_self_stresses,
+            "strain_unique": self.strain_unique,
+            "strain_range": None if self.strain_range is None else np.asarray(self.strain_range).tolist(),
+            "uniqueness": self.uniqueness,
         }
+
+
+def strain_gradient(problem) -> np.ndarray:
+    """(m, 3): column j is the gradient of ``Solution.strain[j]`` with respect to U (the strain is linear in
+    U): a unit vector on ε_j where the strain is a degree of freedom, else eq. 7's combination of the rows of
+    G (``λ_k`` is the mean of ``δu_l / a`` over C_k)."""
+    m = problem.n_dof
+    if problem.n_strain:
+        out = np.zeros((m, 3))
+        out[m - 3:] = np.eye(3)
+        return out
+    return np.asarray(problem.G.T @ _eq7_weights(problem))
+
+
+def strain_gradient_by_disc(problem) -> np.ndarray:
+    """(3, n, 2): the gradient of eq. 7's strain on every disc's two displacement components, the pinned ones
+    included (zero where the strain is a degree of freedom: its gradient lies on ε alone)."""
+    n = problem.sample.n_discs
+    out = np.zeros((3, n, 2))
+    if problem.n_strain:
+        return out
+    wts = _eq7_weights(problem)
+    nrm = problem.normal
+    for j in range(3):
+        for c in range(2):
+            out[j, :, c] = (np.bincount(problem.contact_i, weights=wts[:, j] * nrm[:, c], minlength=n)
+                            - np.bincount(problem.contact_j, weights=wts[:, j] * nrm[:, c], minlength=n))
+    return out
+
+
+def _eq7_weights(problem) -> np.ndarray:
+    """(N, 3): ``strain_j = Σ_l weights[l, j] δu_l`` under eq. 7 (:func:`~forcechain.mechanics.strain_from_lambdas`)."""
+    k = problem.contact_dir.astype(np.int64) - 1
+    per = 1.0 / (problem.sample.spacing * np.bincount(k, minlength=3))
+    M = np.column_stack([strain_from_lambdas(e) for e in np.eye(3)])  # strain = M λ
+    return (M[:, k] * per[k]).T

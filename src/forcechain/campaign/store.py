@@ -255,7 +255,11 @@ def rows_to_frame(rows):
     df = df[list(ROW_COLUMNS) + extra]
     for c in ("p", "nx", "ny"):
         df[c] = df[c].astype("Int64")
-    df["self_stress_free"] = df["self_stress_free"].astype("boolean")
+    for c in ("self_stress_free", "exact", "forces_unique", "strain_unique"):
+        df[c] = df[c].astype("boolean")
+    df["n_self_stresses"] = df["n_self_stresses"].astype("Int64")
+    for c in ("eps11_min", "eps11_max", "eps22_min", "eps22_max", "eps12_min", "eps12_max"):
+        df[c] = df[c].astype("float64")
     if rows:
         df = df.sort_values("key", kind="stable").reset_index(drop=True)
     return df

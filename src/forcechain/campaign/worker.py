@@ -29,6 +29,8 @@ ROW_COLUMNS = (
     "n_discs", "n_contacts", "n_active", "active_fraction", "af1", "af2", "af3",
     "eps11", "eps22", "eps12", "lambda1", "lambda2", "lambda3", "F1", "F2", "F3", "work",
     "cert_ok", "cert_worst", "dof_balance", "self_stress_free", "n_rattlers", "n_chain_discs",
+    "exact", "forces_unique", "n_self_stresses", "strain_unique",
+    "eps11_min", "eps11_max", "eps22_min", "eps22_max", "eps12_min", "eps12_max",
     "method", "solver_version", "iterations", "solve_seconds", "seconds", "host", "forcechain_version",
     "warnings", "path",
 )
@@ -73,6 +75,11 @@ def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -
         "cert_ok": bool(cert.ok), "cert_worst": float(cert.worst), "dof_balance": int(iso.dof_balance),
         "self_stress_free": iso.self_stress_free, "n_rattlers": int(iso.n_rattlers),
         "n_chain_discs": int(iso.n_chain_discs),
+        # docs/theory.md, "When the answer is not unique": None where not decided or not computed
+        "exact": bool(sol.exact), "forces_unique": sol.forces_unique, "n_self_stresses": sol.n_self_stresses,
+        "strain_unique": sol.strain_unique,
+        **{f"eps{c}_{end}": (None if sol.strain_range is None else float(sol.strain_range[i][e]))
+           for i, c in enumerate(("11", "22", "12")) for e, end in enumerate(("min", "max"))},
         "method": sol.method, "solver_version": sol.solver_version, "iterations": int(sol.iterations),
         "solve_seconds": float(sol.solve_seconds), "seconds": float(seconds), "host": host,
         "forcechain_version": __version__, "warnings": warning_text,

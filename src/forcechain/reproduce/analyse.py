@@ -74,9 +74,32 @@ def _biaxial(frames: dict, read, min_nx: int):
     return bres, fig7
 
 
+def _exact(rows) -> np.ndarray:
+    """Per row: the forces come from an exact solve (a row written before the flag existed counts as exact)."""
+    if "exact" not in rows:
+        return np.ones(len(rows), dtype=bool)
+    return rows["exact"].astype("boolean").fillna(True).to_numpy(dtype=bool)
+
+
+def _uniqueness(allrows) -> dict:
+    """How many samples have an answer that is not unique, or not decided (docs/theory.md, "When the answer is
+    not unique"), and how many were certified from a method's iterate only."""
+    def count(col, value):
+        if col not in allrows:
+            return None
+        v = allrows[col].astype("boolean")
+        return int((v.isna() if value is None else (v == value)).fillna(False).sum())
+    cert = allrows["cert_ok"].astype(bool).to_numpy()
+    return {"certified_not_exact": int((cert & ~_exact(allrows)).sum()),
+            "forces_not_unique": count("forces_unique", False), "forces_undecided": count("forces_unique", None),
+            "strain_not_unique": count("strain_unique", False), "strain_undecided": count("strain_unique", None)}
+
+
 def _bookkeeping(frames: dict, disturbances) -> tuple[dict, dict, tuple]:
     allrows = pd.concat(list(frames.values()), ignore_index=True)
-    counts = {"samples": int(len(allrows)), "certified": int(allrows["cert_ok"].astype(bool).sum()),
+    # certified exact: a solution certified from a method's own iterate is not counted (its uniqueness record)
+    certified = allrows["cert_ok"].astype(bool).to_numpy() & _exact(allrows)
+    counts = {"samples": int(len(allrows)), "certified": int(certified.sum()),
               "by_campaign": {k: int(len(v)) for k, v in frames.items()}, "disturbances": len(disturbances or [])}
     seconds = {k: {"median": float(np.median(v["seconds"])), "total": float(np.sum(v["seconds"])),
                    "max": float(np.max(v["seconds"]))} for k, v in frames.items()}
@@ -111,4 +134,5 @@ def analyse(campaigns, disturbances, scale) -> Results:
     bres, fig7 = _biaxial(frames, read, sc.periodic_min_nx)
     counts, seconds, methods = _bookkeeping(frames, disturbances)
     counts["iso_by_bc"] = afr.n_by_bc
-    return Results(sc, afr, lam, pk, dist, tail, corr, dis, wall, bres, fig7, counts, seconds, methods, iso, perdf)
+    uniq = _uniqueness(pd.concat(list(frames.values()), ignore_index=True))
+    return Results(sc, afr, lam, pk, dist, tail, corr, dis, wall, bres, fig7, counts, seconds, methods, iso, perdf, uniq)

@@ -232,7 +232,25 @@ def _setup(summary: dict) -> str:
             f"cells {', '.join(sc['biaxial_cells'])} × {sc['biaxial_samples']} under 7 loads; α = {sc['alpha']}. "
             f"{c['samples']} samples solved exactly ({c['certified']} certified"
             + (f", {unfinished} unfinished" if unfinished else "") + f"), {c['disturbances']} disturbances"
-            + (f", {t['total']:.0f} s." if "total" in t else "."))
+            + (f", {t['total']:.0f} s." if "total" in t else ".") + _uniqueness_text(summary.get("uniqueness") or {}))
+
+
+def _uniqueness_text(u: dict) -> str:
+    """What the setup line says of answers that are not exact or not unique (docs/theory.md, "When the answer is
+    not unique"); nothing when every answer is exact with unique forces and strain."""
+    parts = []
+    if u.get("certified_not_exact"):
+        parts.append(f"{u['certified_not_exact']} certified from a method's iterate only (not counted as certified)")
+    if u.get("forces_not_unique"):
+        parts.append(f"forces not unique in {u['forces_not_unique']} (the least-norm forces of the optimal face)")
+    if u.get("forces_undecided"):
+        parts.append(f"uniqueness of the forces not decided in {u['forces_undecided']}")
+    if u.get("strain_not_unique"):
+        parts.append(f"strain not unique in {u['strain_not_unique']} (its range is in each sample's record)")
+    if not parts:
+        return ""
+    text = "; ".join(parts)
+    return f" {text[0].upper()}{text[1:]}."
 
 
 def _key_rows(summary):

@@ -313,7 +313,8 @@ class Results:
 
     ``disturbance`` is None when no disturbance finished. ``counts``,
     ``solve_seconds`` and ``methods`` are the bookkeeping of summary.json;
-    ``iso_frame``/``periodic_frame`` the per-sample tables of the isotropic campaigns.
+    ``iso_frame``/``periodic_frame`` the per-sample tables of the isotropic campaigns; ``uniqueness`` counts the
+    samples whose answer is not unique or not decided (docs/theory.md, "When the answer is not unique").
     """
 
     scale: Scale
@@ -332,3 +333,4 @@ class Results:
     methods: tuple
     iso_frame: pd.DataFrame | None = None
     periodic_frame: pd.DataFrame | None = None
+    uniqueness: dict | None = None

@@ -13,8 +13,10 @@ from .scales import campaign_specs
 def build_summary(res: Results, *, out, unfinished: dict | None = None, timing: dict | None = None,
                   figures: dict | None = None) -> dict:
     """The summary dict of one run (what summary.json holds): ``scale``, ``quantities``, ``counts`` (with
-    ``unfinished``), ``solve_seconds``, ``methods``, ``timing_seconds``, ``campaigns``, ``stores``, ``figures``
-    (name → file name), ``provenance`` and ``notes``."""
+    ``unfinished``; ``certified`` counts the samples certified through an exact solve), ``uniqueness`` (samples
+    certified from a method's iterate only, and those whose forces or strain are not unique or not decided),
+    ``solve_seconds``, ``methods``, ``timing_seconds``, ``campaigns``, ``stores``, ``figures`` (name → file
+    name), ``provenance`` and ``notes``."""
     from ..provenance import provenance
     out = Path(out)
     sc = res.scale
@@ -23,6 +25,7 @@ def build_summary(res: Results, *, out, unfinished: dict | None = None, timing: 
         "scale": sc.as_dict(),
         "quantities": Q,
         "counts": {**res.counts, "unfinished": dict(unfinished or {})},
+        "uniqueness": dict(res.uniqueness or {}),
         "solve_seconds": res.solve_seconds,
         "methods": list(res.methods),
         "timing_seconds": dict(timing or {}),

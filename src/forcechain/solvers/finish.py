@@ -1,10 +1,15 @@
-"""The ending every method shares: active set by force, exact isostatic solve, mending, certificate.
+"""The ending every method shares: active set by force, exact isostatic solve, mending, the optimal face,
+certificate.
 
 A method (HiGHS, the interior point, the viscous dynamics) hands over its approximate optimum (f0, U0).
 :func:`finish` reads the active set ``f0 > ACTIVE_RTOL · f_s`` (or takes the caller's), solves the
 equilibrium exactly on it (:class:`~forcechain.solvers.exact.ExactSolver`), mends it if the certificate
-fails (:func:`~forcechain.solvers.exact.repair_rounds`), and returns a :class:`~forcechain.solution.Solution`
-whose ``status`` the certificate decides. Data flow is one way: methods → finish → exact → linalg.
+fails (:func:`~forcechain.solvers.exact.repair_rounds`), decides whether the forces and the strain are unique
+and, where the forces are not, returns the forces of least norm on the optimal face, the same point whatever
+the method (:func:`~forcechain.solvers.exact.uniqueness.examine`; docs/theory.md, "When the answer is not
+unique"). The :class:`~forcechain.solution.Solution`'s ``status`` is the certificate's; ``exact`` says
+whether its forces come from an exact solve (False: the method's own iterate, certified as it is).
+Data flow is one way: methods → finish → exact → linalg.
 """
 from __future__ import annotations
 
@@ -16,7 +21,8 @@ import numpy as np
 from ..certificate import CERTIFICATE_TOL, certify
 from ..solution import ACTIVE_RTOL, Solution
 from .exact import ExactSolver, repair_rounds
-from .settings import RepairSettings
+from .exact.uniqueness import Uniqueness, examine, not_examined
+from .settings import FaceSettings, RepairSettings
 
 __all__ = ["finish", "without_forceless"]
 
@@ -35,7 +41,8 @@ def without_forceless(problem, active, force):
 
 def finish(problem, *, force, U, method: str, version: str, what: str, t0: float, iterations: int,
            tol: float = CERTIFICATE_TOL, trajectory=None, active=None, exact: ExactSolver | None = None,
-           report=None, budget: float | None = None, repair: RepairSettings | None = None) -> Solution:
+           report=None, budget: float | None = None, repair: RepairSettings | None = None,
+           face: FaceSettings | None = None) -> Solution:
     """The certified :class:`Solution` of ``problem`` from a method's approximate optimum.
 
     Parameters (keyword-only)
@@ -51,28 +58,65 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
         progress bar's postfix).
     budget : seconds the mending rounds may take (no round is started after; None: no limit).
     repair : the mending rounds' :class:`~forcechain.solvers.settings.RepairSettings`.
+    face : the optimal face's :class:`~forcechain.solvers.settings.FaceSettings`.
 
     The exact solution is kept when it certifies; otherwise the set is mended by :func:`repair_rounds`;
-    otherwise the method's own (force, U) is certified and, if that fails too, the result is marked failed.
-    Closed contacts without force leave every set before it is certified (:func:`without_forceless`).
+    otherwise (unless the exact solver is a quick one) the forces of least norm on the face of the method's
+    closed contacts are tried (:func:`~forcechain.solvers.exact.uniqueness.examine`: a set with self-stresses
+    has no exact solve of its own); otherwise the method's own (force, U) is certified (``exact`` False)
+    and, if that fails too, the result is marked failed. Every exact answer is examined for uniqueness, and
+    one whose forces are not unique is replaced by the least-norm point of its face. Closed contacts without
+    force leave every set before it is certified (:func:`without_forceless`).
     """
     f0, U0 = force, U
     fs = problem.force_scale
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
     report = report or (lambda status: None)
 
-    def solution(a, f, U_, status, message, cert):
+    def solution(a, f, U_, status, message, cert, uq: Uniqueness, is_exact: bool):
         return Solution(problem, f, U_, a, method, status, message, cert, time.perf_counter() - t0, iterations,
-                        version, trajectory)
+                        version, trajectory, is_exact, uq.forces_unique, uq.n_self_stresses, uq.strain_unique,
+                        uq.strain_range, uq.note)
 
     def exact_solution(a, f, U_, how):
-        """(Solution or None, certificate) of an exact solve's answer, its closed contacts without force left out."""
+        """(Solution or None, certificate) of an exact solve's answer, its closed contacts without force left
+        out, examined for uniqueness (the least-norm point of its face if its forces are not unique)."""
         a, f, k = without_forceless(problem, a, f)
         cert = certify(problem, f, U_, a, tol, self_stress_free=True)
         if not cert.ok:
             return None, cert
         left = f" ({k} closed contact(s) without force left out)" if k else ""
-        return solution(a, f, U_, "optimal", f"{what}; {how}{left}; certified", cert), cert
+        report("examining the optimal face")
+        ex = examine(problem, f, U_, a, exact=exact, proved=True, settings=face, pardiso=exact.pardiso)
+        if ex is None:
+            uq = not_examined("forces not decided: the active set closes a self-stress with other closed contacts, "
+                              "and the least-norm point of the face could not be computed")
+        elif ex.moved:
+            cert2 = certify(problem, ex.force, ex.U, ex.active, tol,
+                            self_stress_free=None if ex.uniqueness.n_self_stresses is None
+                            else ex.uniqueness.n_self_stresses == 0)
+            if cert2.ok:
+                return solution(ex.active, ex.force, ex.U, "optimal", f"{what}; {how}{left}; then {ex.how}; certified",
+                                cert2, ex.uniqueness, True), cert2
+            uq = not_examined(f"forces not unique, but the least-norm point of the face failed its certificate "
+                              f"(worst residual {cert2.worst:.2g}): the exact solve's point is returned")
+            uq = Uniqueness(False, ex.uniqueness.n_self_stresses, None, None, uq.note)
+        else:
+            uq = ex.uniqueness
+        return solution(a, f, U_, "optimal", f"{what}; {how}{left}; certified", cert, uq, True), cert
+
+    def face_solution(f_start, U_start):
+        """The least-norm point of the face of the method's closed contacts, certified, or None."""
+        report("the least-norm forces of the optimal face")
+        ex = examine(problem, f_start, U_start, active, exact=exact, proved=False, settings=face, pardiso=exact.pardiso)
+        if ex is None:
+            return None
+        n_ss = ex.uniqueness.n_self_stresses
+        cert = certify(problem, ex.force, ex.U, ex.active, tol, self_stress_free=None if n_ss is None else n_ss == 0)
+        if not cert.ok:
+            return None
+        return solution(ex.active, ex.force, ex.U, "optimal", f"{what}; {msg}; then {ex.how}; certified", cert,
+                        ex.uniqueness, True)
     with contextlib.nullcontext(exact) if exact is not None else ExactSolver(problem) as exact:
         # the factor of this set serves the mending rounds
         report(f"exact solve on {int(active.sum())} contacts")
@@ -97,11 +141,17 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
                 report(f"mending round {r + 1} (worst residual {cert2.worst:.1e})")
             if stopped:
                 msg += f"; mending stopped after {r} round(s), its budget of {budget:.3g} s spent"
+        if not exact.quick and not (budget is not None and budget <= 0):
+            sol = face_solution(f0, U0)
+            if sol is not None:
+                return sol
     cert0 = certify(problem, f0, U0, active, tol)
     if cert0.ok:
-        return solution(active, f0, U0, "optimal", f"{what}; certified ({msg} not used)", cert0)
+        return solution(active, f0, U0, "optimal", f"{what}; certified ({msg} not used)", cert0,
+                        not_examined("not decided: the forces are the method's own iterate, not an exact solve"), False)
     if f1 is not None:
         cert0 = certify(problem, f1, U1, active, tol)
         f0, U0 = f1, U1
     return solution(active, f0, U0, "failed",
-                    f"{what} but certificate fails (worst residual {cert0.worst:.3g} > {tol:g}; {msg})", cert0)
+                    f"{what} but certificate fails (worst residual {cert0.worst:.3g} > {tol:g}; {msg})", cert0,
+                    not_examined("not decided: not certified"), False)

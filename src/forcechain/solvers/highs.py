@@ -103,4 +103,4 @@ def solve_highs(problem, *, algorithm: str = "simplex", tol: float = CERTIFICATE
         U_lp = -U_lp
     with ExactSolver(problem, settings=st.exact, pardiso=st.pardiso) as exact:
         return finish(problem, force=f_lp, U=U_lp, method=name, version=HIGHS_VERSION, what="HiGHS optimal", t0=t0,
-                      iterations=iters, tol=tol, exact=exact, repair=st.repair)
+                      iterations=iters, tol=tol, exact=exact, repair=st.repair, face=st.face)

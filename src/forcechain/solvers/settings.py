@@ -6,8 +6,9 @@ caller tunes one solve with ``solve(problem, method="ipm", settings=IPMSettings(
 or with keywords (``solve(problem, method="ipm", proximal=0.0)``), which are the same fields.
 
 Nesting: the methods that end in the shared exact finish (:mod:`forcechain.solvers.finish`)
-carry an :class:`ExactSettings` (the exact solve on an active set) and a :class:`RepairSettings`
-(the mending rounds of an almost-right set); the PARDISO binding reads a
+carry an :class:`ExactSettings` (the exact solve on an active set), a :class:`RepairSettings`
+(the mending rounds of an almost-right set) and a :class:`FaceSettings` (the optimal face: uniqueness,
+least-norm forces, the strain's range); the PARDISO binding reads a
 :class:`PardisoSettings`. A keyword ``exact={"update_min_contacts": 0}`` replaces fields of the
 nested object.
 """
@@ -25,7 +26,7 @@ from ..errors import InputError
 #: Accepted ξ laws of the viscous dynamics → exponent p of ξ(h) = η a (a/h)^p.
 XI_LAWS = {"1/h": 1.0, "1/h^1.5": 1.5, "1/h^2": 2.0}
 
-__all__ = ["XI_LAWS", "check_backend", "PardisoSettings", "ExactSettings", "RepairSettings", "IPMSettings",
+__all__ = ["XI_LAWS", "check_backend", "PardisoSettings", "ExactSettings", "FaceSettings", "RepairSettings", "IPMSettings",
            "SweepSettings", "HighsSettings", "ViscousSettings", "with_options"]
 
 
@@ -132,6 +133,54 @@ class ExactSettings:
 
 
 @dataclass(frozen=True)
+class FaceSettings:
+    """The optimal face after the exact solve: uniqueness of the forces and the strain, the least-norm forces
+    of a face that is not a point, the strain's range (:mod:`forcechain.solvers.exact.uniqueness`;
+    docs/theory.md, "When the answer is not unique")."""
+
+    #: A contact without force is closed, and so on the optimal face, when its gap is at most this times mean h0
+    #: (an exact answer closes its contacts to 1e-15–1e-13; the certificate allows 1e-8).
+    closed_rtol: float = 1e-9
+    #: A strain component is unique when its gradient is in the row space of G_C to this relative residual
+    #: (measured: 1e-15–3e-12 where unique, 2e-2–0.5 where not).
+    rowspace_rtol: float = 1e-8
+    #: Closed contacts without force are tested for independence of the active set through the kept factor up
+    #: to this many (one solve each) ...
+    extension_max_columns: int = 128
+    #: ... and by a fresh LDLᵀ of the active and closed contacts together below this many unknowns (above, a
+    #: factorisation costs a large part of the solve: forces_unique is then None, with the reason).
+    fresh_max_unknowns: int = 300_000
+    #: The least-norm forces of a face whose least-norm solution on all its closed contacts has a negative force:
+    #: HiGHS's QP over at most this many closed contacts (0.4–2.5 s at 2 000–3 600; above: forces_unique None) ...
+    least_norm_max_contacts: int = 20_000
+    #: ... and the answer accepted at this relative equilibrium residual (and so the least-norm point's closure).
+    equilibrium_rtol: float = 1e-9
+    #: Whether a face whose least-norm forces have no self-stress is a point is decided by an LP over the
+    #: closed contacts up to this many of them (above: None, with the reason).
+    face_lp_max_contacts: int = 20_000
+    #: The strain's range over the face: an LP on a region of discs around the strain's support, solved at most
+    #: this many times for each end of each component (the region grows in between) ...
+    range_rounds: int = 40
+    #: ... up to this many discs in the region (above: strain_range None, with the reason; the LPs cost about half
+    #: a solve from 2 000 discs on) ...
+    range_max_discs: int = 2_000
+    #: ... each round's optimum accepted for the whole face when what its dual leaves of the strain gradient is
+    #: in the row space of G_C to this relative residual.
+    range_rtol: float = 1e-6
+    #: Without MKL PARDISO the self-stresses of a face are counted by a dense SVD up to this many entries of G_C.
+    dense_max_entries: int = 4_000_000
+
+    def __post_init__(self):
+        for name, ex in (("closed_rtol", 1e-9), ("rowspace_rtol", 1e-8), ("equilibrium_rtol", 1e-9),
+                         ("range_rtol", 1e-6)):
+            _number(name, getattr(self, name), 0.0, ex, open_low=True)
+        for name, ex in (("extension_max_columns", 128), ("fresh_max_unknowns", 300_000), ("least_norm_max_contacts", 20_000),
+                         ("face_lp_max_contacts", 20_000), ("range_rounds", 40), ("range_max_discs", 2_000),
+                         ("dense_max_entries", 4_000_000)):
+            _integer(name, getattr(self, name), 0, ex)
+
+
+@dataclass(frozen=True)
 class RepairSettings:
     """The mending rounds of an almost-right active set (:mod:`forcechain.solvers.exact.repair`)."""
 
@@ -229,6 +278,7 @@ class IPMSettings:
     #: The exact finish (exact solve and mending rounds) every set goes through.
     exact: ExactSettings = field(default_factory=ExactSettings)
     repair: RepairSettings = field(default_factory=RepairSettings)
+    face: FaceSettings = field(default_factory=FaceSettings)
     pardiso: PardisoSettings = field(default_factory=PardisoSettings)
 
     def __post_init__(self):
@@ -286,6 +336,7 @@ class HighsSettings:
     feasibility_tolerance: float = 1e-10
     exact: ExactSettings = field(default_factory=ExactSettings)
     repair: RepairSettings = field(default_factory=RepairSettings)
+    face: FaceSettings = field(default_factory=FaceSettings)
     pardiso: PardisoSettings = field(default_factory=PardisoSettings)
 
     def __post_init__(self):
@@ -328,6 +379,7 @@ class ViscousSettings:
     record: bool = False
     exact: ExactSettings = field(default_factory=ExactSettings)
     repair: RepairSettings = field(default_factory=RepairSettings)
+    face: FaceSettings = field(default_factory=FaceSettings)
     pardiso: PardisoSettings = field(default_factory=PardisoSettings)
 
     def __post_init__(self):

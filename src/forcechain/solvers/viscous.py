@@ -399,19 +399,20 @@ def solve_viscous(problem, *, tol: float = CERTIFICATE_TOL, settings: ViscousSet
         def ending(force):
             with ExactSolver(problem, settings=st.exact, pardiso=st.pardiso) as exact:
                 return finish(problem, force=force, U=s.U, method="viscous", version=version, what=what, t0=t0,
-                              iterations=s.step, tol=tol, trajectory=record.arrays(), exact=exact, repair=st.repair)
+                              iterations=s.step, tol=tol, trajectory=record.arrays(), exact=exact, repair=st.repair,
+                              face=st.face)
         sol = ending(f0)
-        # finish() falls back to certifying (f0, U0) themselves when the exact solve fails; the
-        # viscous forces can pass the 1e-8 certificate while still carrying ~1e-6 f_s on
+        # finish() falls back to certifying (f0, U0) themselves when the exact solve fails (sol.exact False);
+        # the viscous forces can pass the 1e-8 certificate while still carrying ~1e-6 f_s on
         # contacts that are about to open, so only the exact answer ends the run.
-        exact = sol.force is not f0
+        exact = sol.exact
         if sol.success and exact:
             # the closing set may hold a contact whose exact force is zero: drop it and solve again
             weak = sol.active & (sol.force <= ACTIVE_RTOL * fs)
             if weak.any():
                 f1 = np.where(sol.active & ~weak, sol.force, 0.0)
                 sol = ending(f1)
-                exact = sol.force is not f1
+                exact = sol.exact
         return sol, bool(sol.success and exact)
 
     bar = None

@@ -23,7 +23,7 @@ from ..settings import ExactSettings, PardisoSettings
 from .lines import complete_lines, pick_rows
 
 __all__ = ["BORDERED_METIS", "bordered_matrix", "strain_weights", "bordered_keys", "bordered_order",
-           "bordered_answer", "exact_bordered_ldl", "exact_superlu"]
+           "bordered_answer", "bordered_factor", "exact_bordered_ldl", "exact_superlu"]
 
 #: SuperLU's ``permc_spec`` for the bordered LDLᵀ's own order (METIS on the discs, each contact after its discs),
 #: kept without pivoting: the pivots are the LDLᵀ's, a tiny one taken as it is where PARDISO perturbs it; an
@@ -160,26 +160,14 @@ def bordered_answer(problem, idx, Gc, w, U0, solve, K, settings: ExactSettings |
     return force, U, what
 
 
-def exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders: int = 3,
-                       disc_order: np.ndarray | None = None, *, settings: ExactSettings | None = None,
-                       pardiso: PardisoSettings | None = None):
-    """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
+def bordered_factor(problem, idx, lines=None, orders: int = 3, disc_order: np.ndarray | None = None, *,
+                    settings: ExactSettings | None = None, pardiso: PardisoSettings | None = None):
+    """The bordered LDLᵀ (PARDISO, disc-first order) of the set ``idx``: ``(factor, K, Gc, w)`` when a
+    factorisation has no perturbed pivot and inertia (m, k), which proves rank G_C = k, else None.
 
-    ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
-    nonsingular iff rank G_C = k; a factorisation with no perturbed pivot and
-    inertia (m, k) proves it. Its two right-hand sides give, as the bordered
-    SuperLU solve does, the weighted least-squares forces of ``G_Cᵀ f = F``
-    (exact when C carries the load; otherwise the U part is the residual
-    mechanism, exact too, which the mending rounds follow) and the
-    minimum-norm dU closing C. Unlike the contact-space route, nothing is
-    squared: the attainable residual is that of a backward-stable solve, not
-    ε·cond(G_C), which is what decides a set at 10⁵ discs and more.
-
-    ``keep``: return (f, U, message, factor, w), the factor kept for nearby sets (the caller frees it, e.g. as
-    a :class:`~.update.BorderedBase`), instead of freeing it. ``lines``: :func:`complete_lines` of ``idx`` if at
-    hand. ``orders``: how many choices of J to try (at most three) before giving up. ``disc_order``: the order of
-    the disc unknowns (:func:`bordered_keys`), None for METIS on this set.
-    """
+    ``lines``: :func:`complete_lines` of ``idx`` if at hand. ``orders``: how many choices of J to try (at most
+    three) before giving up. ``disc_order``: the order of the disc unknowns (:func:`bordered_keys`), None for
+    METIS on this set. The caller frees the factor."""
     settings = settings or ExactSettings()
     Gc = problem.G[idx].tocsr()
     k, m = Gc.shape
@@ -190,7 +178,6 @@ def exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders:
     upper = upper_with_diagonal(K)
     # the order of the discs, once for every choice of J
     key = bordered_keys(Gw, ns, disc_order, block=settings.bordered_contact_block, pardiso=pardiso)
-    fac = None
     if ns and lines is None:
         lines = complete_lines(problem, idx)
     # J must leave G_d's other rows independent: another J if a pivot is lost
@@ -199,19 +186,43 @@ def exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders:
             J = pick_rows(problem, idx, attempt, lines)
             fac = PardisoFactor(upper, mtype=-2, perm=bordered_order(key, m, J), settings=pardiso).factor()
         except PardisoError:
-            fac = None
             continue
         if not fac.perturbed_pivots and fac.inertia == (m, k):
-            break
+            return fac, K, Gc, w
         lost = fac.perturbed_pivots
         fac.free()
-        fac = None
         if lost > ns:
             # more pivots lost than the three of J: a (near) self-stress that no choice of J removes (at 10⁶
             # discs a mending round's set lost 13, 13 and 14 pivots in the three orders, 45 s each)
             break
-    if fac is None:
+    return None
+
+
+def exact_bordered_ldl(problem, idx, U0, keep: bool = False, lines=None, orders: int = 3,
+                       disc_order: np.ndarray | None = None, *, settings: ExactSettings | None = None,
+                       pardiso: PardisoSettings | None = None):
+    """Bordered LDLᵀ (PARDISO, disc-first order) of a set with k ≤ m contacts; (f, U, message) or None.
+
+    ``K = [[I, G_Cᵀ W], [W G_C, 0]]`` (W: unit-norm strain columns) is
+    nonsingular iff rank G_C = k; a factorisation with no perturbed pivot and
+    inertia (m, k) proves it (:func:`bordered_factor`). Its two right-hand sides give, as the bordered
+    SuperLU solve does, the weighted least-squares forces of ``G_Cᵀ f = F``
+    (exact when C carries the load; otherwise the U part is the residual
+    mechanism, exact too, which the mending rounds follow) and the
+    minimum-norm dU closing C. Unlike the contact-space route, nothing is
+    squared: the attainable residual is that of a backward-stable solve, not
+    ε·cond(G_C), which is what decides a set at 10⁵ discs and more.
+
+    ``keep``: return (f, U, message, factor, w), the factor kept for nearby sets (the caller frees it, e.g. as
+    a :class:`~.update.BorderedBase`), instead of freeing it. ``lines``, ``orders``, ``disc_order``: as for
+    :func:`bordered_factor`.
+    """
+    settings = settings or ExactSettings()
+    got = bordered_factor(problem, idx, lines, orders, disc_order, settings=settings, pardiso=pardiso)
+    if got is None:
         return None  # no clean proof of rank k: the contact-space route and SuperLU decide
+    fac, K, Gc, w = got
+    k, m = Gc.shape
     ok = False
     try:
         out = bordered_answer(problem, idx, Gc, w, U0, fac.solve, K, settings)

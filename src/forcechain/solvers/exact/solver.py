@@ -21,10 +21,12 @@ Three exact routes, one answer (:class:`ExactSolver`):
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..linalg import resolve_backend
 from ..settings import ExactSettings, PardisoSettings
-from .bordered import exact_bordered_ldl, exact_superlu
+from .bordered import bordered_factor, bordered_matrix, exact_bordered_ldl, exact_superlu, strain_weights
 from .gram import exact_gram
 from .lines import complete_lines
 from .update import BorderedBase
@@ -120,6 +122,42 @@ class ExactSolver:
         if self._base is None or not np.array_equal(self._base.idx, idx):
             return np.zeros(0, dtype=np.int64)
         return self._base.independent(candidates)
+
+    def bordered_solve(self, idx, *, fresh: bool = True):
+        """``(solve, w, free, how)`` for the bordered matrix ``[[I, G_Cᵀ W], [W G_C, 0]]`` of the set ``idx``
+        (sorted): ``solve(rhs)`` for rhs (m + k, r), its column weights w, ``free()`` to call when done.
+
+        Through the kept factor when it is that of ``idx`` or of a nearby set (the Schur complement of the
+        changes, :meth:`~.update.BorderedBase.solver`); else, with ``fresh``, a factorisation of its own (the
+        bordered LDLᵀ with PARDISO; SuperLU's LU without, up to ``settings.bordered_max_contacts`` contacts).
+        None when there is no such solve (the bordered matrix is singular: a self-stress)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        base = self._base
+        if base is not None:
+            if np.array_equal(base.idx, idx):
+                return base.fac.solve, base.w, (lambda: None), "the kept bordered LDLᵀ"
+            got = base.solver(idx)
+            if got is not None:
+                return got[0], base.w, (lambda: None), "the kept bordered LDLᵀ and the Schur complement of the changes"
+        if not fresh or idx.size == 0 or idx.size > self.problem.n_dof:
+            return None
+        if self.backend == "pardiso":
+            got = bordered_factor(self.problem, idx, disc_order=self.disc_order, settings=self.settings,
+                                  pardiso=self.pardiso)
+            if got is None:
+                return None
+            fac, _, _, w = got
+            return fac.solve, w, fac.free, "a bordered LDLᵀ of its own"
+        if idx.size > self.settings.bordered_max_contacts:
+            return None
+        Gc = self.problem.G[idx].tocsr()
+        w = strain_weights(Gc, self.problem.n_strain)
+        try:
+            lu = spla.splu(bordered_matrix((Gc @ sp.diags(w)).tocsr()).tocsc(),
+                           permc_spec=self.settings.superlu_ordering(bool(self.problem.n_strain)))
+        except RuntimeError:
+            return None
+        return lu.solve, w, (lambda: None), "a bordered LU of its own (SuperLU)"
 
     def close(self):
         if self._base is not None:

@@ -79,9 +79,11 @@ class BorderedBase:
         sel = order[np.searchsorted(self.keys[order], keys)]
         return self.S[np.ix_(sel, sel)]
 
-    def solve(self, idx_new, U0):
-        """(force, U, message) on the set ``idx_new`` (sorted), or None (too far from C0, a self-stress, or
-        not closed): the caller then factorises C' afresh."""
+    def solver(self, idx_new):
+        """``(solve, na, nr)``: ``solve(rhs)`` applies the inverse of the bordered matrix of the set ``idx_new``
+        (sorted; rhs of shape (m + |C'|, r)) through the kept factor and the Schur complement of the changes,
+        with the counts of contacts added and removed; None when the set is too far from C0 or its bordered
+        matrix is singular or has the wrong inertia (a self-stress)."""
         idx_new = np.asarray(idx_new, dtype=np.int64)
         in_new = np.zeros(self.problem.n_contacts, dtype=bool)
         in_new[idx_new] = True
@@ -116,7 +118,7 @@ class BorderedBase:
         add_slot = np.searchsorted(add, idx_new[is_add])  # add is sorted (idx_new is)
         solve0 = self.fac.solve
 
-        def solve_new(rhs):  # rhs of C''s own bordered system (m + |C'|, 2) → its solution
+        def solve_new(rhs):  # rhs of C''s own bordered system (m + |C'|, r) → its solution
             b = np.zeros((m + k, rhs.shape[1]))
             b[:m] = rhs[:m]
             b[m + kept_pos[~is_add]] = rhs[m:][~is_add]
@@ -132,14 +134,25 @@ class BorderedBase:
             out[m:][~is_add] = z[m + kept_pos[~is_add]]
             out[m:][is_add] = y[add_slot]
             return out
+        return solve_new, na, rem.size
+
+    def solve(self, idx_new, U0):
+        """(force, U, message) on the set ``idx_new`` (sorted), or None (too far from C0, a self-stress, or
+        not closed): the caller then factorises C' afresh."""
+        idx_new = np.asarray(idx_new, dtype=np.int64)
+        got = self.solver(idx_new)
+        if got is None:
+            return None
+        solve_new, na, nr = got
+        m, n_new = self.m, idx_new.size
         Gc = self.problem.G[idx_new].tocsr()
         Gw = (Gc @ sp.diags(self.w)).tocsr()
-        got = bordered_answer(self.problem, idx_new, Gc, self.w, U0, solve_new, bordered_matrix(Gw), st)
+        got = bordered_answer(self.problem, idx_new, Gc, self.w, U0, solve_new, bordered_matrix(Gw), self.settings)
         if got is None:
             return None
         force, U, what = got
         return force, U, (f"exact solve on the active set (LDLᵀ of a nearby set's bordered matrix, pardiso, bordered "
-                          f"by the {na} contact(s) added and {rem.size} removed; inertia ({m}, {n_new}), so no "
+                          f"by the {na} contact(s) added and {nr} removed; inertia ({m}, {n_new}), so no "
                           f"self-stress{what})")
 
     def independent(self, candidates, rtol: float = 1e-8) -> np.ndarray:

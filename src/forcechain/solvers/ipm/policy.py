@@ -56,13 +56,13 @@ class CandidateSets:
                 del self.history[:-st.history_sets - 1]
 
     def exact_or_hold(self, sol) -> bool:
-        """True for a Solution certified through an exact solve (its set proved free of self-stress). One that
-        only the iterate's own (f, U) certified is held, the iteration goes on, and it is returned only if no
-        exact one follows (a pressure hexagon p = 40 was certified that way one iteration before its exact
-        set)."""
+        """True for a Solution certified through an exact solve (``sol.exact``: on a set proved free of
+        self-stress, or the least-norm point of a face that is not). One that only the iterate's own (f, U)
+        certified is held, the iteration goes on, and it is returned only if no exact one follows (a pressure
+        hexagon p = 40 was certified that way one iteration before its exact set)."""
         if not sol.success:
             return False
-        if sol.certificate.isostaticity.self_stress_free is True:
+        if sol.exact:
             return True
         if not self.held:
             self.held.append(sol)
@@ -77,7 +77,7 @@ class CandidateSets:
         sc = self.scaled
         return finish(self.problem, force=f * sc.force_scale, U=U * sc.gap_scale, method="ipm", version=self.version,
                       what=what, t0=self.t0, iterations=it, tol=self.tol, trajectory=self.traj.arrays(),
-                      repair=self.settings.repair, **kw)
+                      repair=self.settings.repair, face=self.settings.face, **kw)
 
     def exact_solver(self, quick: bool = False) -> ExactSolver:
         ne, st = self.ne, self.settings

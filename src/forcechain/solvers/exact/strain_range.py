@@ -1,0 +1,229 @@
+"""The range of each strain component over the optimal face of U, by small LPs grown to an exact answer.
+
+The dual optimal face is ``{U : G_B U = h0_B, G_N U ≤ h0_N}`` (B the support of the optimal forces, N the
+other contacts): U* plus the mechanisms of B that open no gap below zero. A strain component that is not
+unique (its gradient c is not in the row space of G_B) ranges over ``c·U* + [min, max] c·dU`` on it: two LPs.
+On the whole face they are as large as the problem (125 s for HiGHS at 9 359 unknowns, against 3 s for the
+solve), so they are solved on a region and grown until they are exact:
+
+* unknowns: the displacements ξ of the discs of a region D (both components, a gauge-pinned disc's too: the
+  discs outside D stand still, which fixes the rigid motions instead of the pins; strain, gaps and the
+  face do not depend on a rigid motion), and, where the strain is a degree of freedom, one amplitude t_k per
+  free component k along the mechanism ``φ_k`` that the row-space test left (its ε part spans the face's);
+* rows: every contact that D or a φ_k moves, an equality for those of B, ``≤ gap`` for the others;
+* start: D = the discs the strain's gradient touches (the perimeter under the pressure boundary condition),
+  nothing where the strain is a degree of freedom;
+* exactness: the region's optimum is the face's when its multipliers y leave ``r = c − G_Lᵀ y`` in the row
+  space of G_B (then ``c = G_Bᵀ z + G_Nᵀ y`` with y ≥ 0 on N: the face's LP dual is feasible at the same
+  value), which one solve with the active set's factor tests; else D grows by the discs of the rows whose
+  multiplier is not zero, and the LP is solved again.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...solution import strain_gradient, strain_gradient_by_disc
+from ..settings import FaceSettings
+from .lp import quiet_highs
+
+__all__ = ["strain_ranges"]
+
+
+def strain_ranges(problem, U, support, in_range, free, mechanisms, *, settings: FaceSettings | None = None):
+    """``(ranges (3, 2) or None, note)``: [min, max] of each component of the strain over the dual face of the
+    support ``support`` (N,) bool; unique components (``free`` False) get ``[ε, ε]``.
+
+    ``in_range(V)`` returns, for the columns of V (m, r), ``(|what of W v the rows of W G_B do not span|, |W v|,
+    mechanisms)`` (W the strain-column weights); ``mechanisms`` (m, 3): those the strain gradients leave (used
+    where ``free``). One LP, warm-started from its last basis, serves every component and both ends: its region
+    only grows."""
+    st = settings or FaceSettings()
+    grad = strain_gradient(problem)
+    strain = grad.T @ U
+    out = np.column_stack([strain, strain])
+    T = np.nonzero(free)[0] if problem.n_strain else np.zeros(0, dtype=np.int64)
+    lp = _RegionLP(problem, U, support, mechanisms[:, T], grad)
+    notes = []
+    for j in np.nonzero(free)[0]:
+        got = lp.range_of(j, in_range, st)
+        if isinstance(got, str):
+            return None, got
+        (lo, hi), rounds = got
+        out[j] = strain[j] + np.array([lo, hi])
+        notes.append(f"{_NAMES[j]} over {hi - lo:.3g} ({rounds} LP(s))")
+    return out, "; ".join(notes) + f"; the LPs' region: {int(lp.region.sum())} disc(s)"
+
+
+_NAMES = ("ε11", "ε22", "ε12")
+
+
+class _RegionLP:
+    """The face's LP on a growing region of discs, kept in one HiGHS model (new discs: new columns, and new rows
+    for the contacts they bring), re-solved from its last basis after each change."""
+
+    def __init__(self, problem, U, support, phi, grad):
+        import highspy
+        from ...certificate import active_structure
+        p = self.p = problem
+        self.support = np.asarray(support, dtype=bool)
+        gap = problem.h0 - problem.G @ U
+        self.room = np.maximum(gap, 0.0) / problem.gap_scale     # rhs of the open rows, in units of h_s
+        self.T = phi.shape[1]
+        self.phi = phi                                           # (m, T) mechanisms of the free strain
+        self.Gphi = np.asarray(problem.G @ phi) if self.T else np.zeros((problem.n_contacts, 0))
+        self.grad = grad
+        self.cdisc = strain_gradient_by_disc(problem)            # (3, n, 2)
+        self.movable = (problem.disc_dof >= 0).any(axis=1) | (problem.n_gauge > 0)
+        stc = active_structure(problem, self.support)
+        # rattlers and discs held on one line: the discs whose own motion the face allows
+        self.floppy = stc["movable"] & ((stc["total"] == 0) | stc["line"])
+        n = problem.sample.n_discs
+        self.region = np.zeros(n, dtype=bool)
+        self.col = np.full(n, -1, dtype=np.int64)                # first of the disc's two columns
+        self.row = np.full(problem.n_contacts, -1, dtype=np.int64)
+        self.rows = np.zeros(0, dtype=np.int64)                  # the contact of each row
+        self.ncol = self.T
+        self.inf = highspy.kHighsInf
+        self.h = quiet_highs()
+        self.h.setOptionValue("solver", "simplex")
+        if self.T:
+            self.h.addCols(self.T, np.zeros(self.T), np.full(self.T, -self.inf), np.full(self.T, self.inf), 0,
+                           np.zeros(self.T, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
+            moved = np.abs(self.Gphi).max(axis=1) > 1e-13 * max(float(np.abs(self.Gphi).max()), 1e-300)
+            rows = np.nonzero(moved)[0]
+            if self.T == 1:
+                # rows that only t moves are bounds on t: the tightest of each sign is all they say (a row that a
+                # region disc joins later is added then)
+                a = self.Gphi[rows, 0]
+                keep = [rows[self.support[rows]]]
+                for s in (a > 0, a < 0):
+                    q = rows[s & ~self.support[rows]]
+                    if q.size:
+                        keep.append(q[[np.argmin(self.room[q] / np.abs(self.Gphi[q, 0]))]])
+                rows = np.unique(np.concatenate(keep))
+            self._add_rows(rows)
+
+    def _entries(self, rows):
+        """(row positions, columns, values) of the present columns in the contacts ``rows``."""
+        p = self.p
+        r_i = np.arange(rows.size)
+        R, C, V = [], [], []
+        for k in range(self.T):
+            R.append(r_i); C.append(np.full(rows.size, k)); V.append(self.Gphi[rows, k])
+        for disc, sgn in ((p.contact_i[rows], 1.0), (p.contact_j[rows], -1.0)):
+            ok = self.region[disc]
+            for c in (0, 1):
+                R.append(r_i[ok]); C.append(self.col[disc[ok]] + c); V.append(sgn * p.normal[rows[ok], c])
+        return np.concatenate(R), np.concatenate(C), np.concatenate(V)
+
+    def _add_rows(self, rows):
+        rows = rows[self.row[rows] < 0]
+        if rows.size == 0:
+            return
+        R, C, V = self._entries(rows)
+        keep = V != 0.0
+        R, C, V = R[keep], C[keep], V[keep]
+        order = np.lexsort((C, R))
+        R, C, V = R[order], C[order], V[order]
+        starts = np.searchsorted(R, np.arange(rows.size)).astype(np.int32)
+        eq = self.support[rows]
+        lo = np.where(eq, 0.0, -self.inf)
+        hi = np.where(eq, 0.0, self.room[rows])
+        self.h.addRows(rows.size, lo, hi, V.size, starts, C.astype(np.int32), V)
+        self.row[rows] = self.rows.size + np.arange(rows.size)
+        self.rows = np.concatenate([self.rows, rows])
+
+    def grow(self, discs):
+        """Add the discs ``discs`` (bool (n,)): their columns in the rows present, then the rows they bring."""
+        p = self.p
+        new = np.nonzero(discs & ~self.region)[0]
+        if new.size == 0:
+            return
+        self.col[new] = self.ncol + 2 * np.arange(new.size)
+        self.ncol += 2 * new.size
+        touch = discs[p.contact_i] | discs[p.contact_j]
+        present = np.nonzero(touch & (self.row >= 0))[0]
+        # the new columns' entries in the rows already there (column-wise)
+        R, C, V = [], [], []
+        for disc, sgn in ((p.contact_i[present], 1.0), (p.contact_j[present], -1.0)):
+            ok = discs[disc] & ~self.region[disc]
+            for c in (0, 1):
+                R.append(self.row[present[ok]]); C.append(self.col[disc[ok]] + c - self.col[new[0]])
+                V.append(sgn * p.normal[present[ok], c])
+        R, C, V = np.concatenate(R), np.concatenate(C), np.concatenate(V)
+        keep = V != 0.0
+        R, C, V = R[keep], C[keep], V[keep]
+        order = np.lexsort((R, C))
+        R, C, V = R[order], C[order], V[order]
+        ncols = 2 * new.size
+        starts = np.searchsorted(C, np.arange(ncols)).astype(np.int32)
+        self.h.addCols(ncols, np.zeros(ncols), np.full(ncols, -self.inf), np.full(ncols, self.inf), V.size, starts,
+                       R.astype(np.int32), V)
+        self.region[new] = True
+        self._add_rows(np.nonzero(touch)[0])
+
+    def range_of(self, j, in_range, st: FaceSettings):
+        """((min, max) of the change of strain j, LPs solved), or a reason (str)."""
+        p = self.p
+        n = p.sample.n_discs
+        self.grow(self.movable & (np.abs(self.cdisc[j]).max(axis=1) > 0))
+        ref = in_range(self.grad[:, j])[1][0]  # |W c|: the scale of what the test leaves
+        ends, total = [], 0
+        for sign in (1.0, -1.0):
+            for _ in range(st.range_rounds):
+                total += 1
+                if self.region.sum() > st.range_max_discs:
+                    return (f"the range of {_NAMES[j]} needs an LP over more than FaceSettings.range_max_discs = "
+                            f"{st.range_max_discs} discs")
+                got = self._solve(j, sign)
+                if isinstance(got, str):
+                    return got
+                value, y = got
+                r = self.grad[:, j] - p.G[self.rows].T @ y
+                rel = in_range(r)[0][0] / max(ref, 1e-300) if np.any(r) else 0.0
+                if rel <= st.range_rtol:
+                    ends.append(value)
+                    break
+                # grow by the discs of the rows that bind, and the rattlers and line discs next to them
+                tight = self.rows[np.abs(y) > 1e-9 * max(float(np.abs(y).max()), 1e-300)]
+                grow = np.zeros(n, dtype=bool)
+                grow[p.contact_i[tight]] = True
+                grow[p.contact_j[tight]] = True
+                near = grow[p.contact_i] | grow[p.contact_j]
+                grow[p.contact_i[near]] |= self.floppy[p.contact_i[near]]
+                grow[p.contact_j[near]] |= self.floppy[p.contact_j[near]]
+                grow &= self.movable & ~self.region
+                if not grow.any():
+                    return (f"the range of {_NAMES[j]} is not exact after {total} LP(s) and its region cannot grow "
+                            f"(relative residual {rel:.2g})")
+                self.grow(grow)
+            else:
+                return f"the range of {_NAMES[j]} is not exact after FaceSettings.range_rounds = {st.range_rounds} rounds"
+        return (min(ends), max(ends)), total
+
+    def _solve(self, j, sign):
+        """max (sign = 1) or min (−1) of the change of strain j: (value, multipliers y of the rows), or a reason.
+
+        Columns: t_k (dU = h_s t φ_k), then the two components of each region disc (dU = h_s ξ); rows in units
+        of h_s, so that the multipliers of ``c = G_Lᵀ y`` are the row duals times scale/h_s."""
+        p = self.p
+        hs = p.gap_scale
+        obj = np.zeros(self.ncol)
+        if self.T:
+            obj[:self.T] = self.grad[:, j] @ self.phi * hs
+        d = np.nonzero(self.region)[0]
+        obj[self.col[d]] = self.cdisc[j][d, 0] * hs
+        obj[self.col[d] + 1] = self.cdisc[j][d, 1] * hs
+        scale = max(float(np.abs(obj).max(initial=0.0)), 1e-300)
+        import highspy
+        self.h.changeColsCost(self.ncol, np.arange(self.ncol, dtype=np.int32), -sign * obj / scale)
+        self.h.run()
+        status = self.h.getModelStatus()
+        if status != highspy.HighsModelStatus.kOptimal:
+            return (f"the LP of the range of {_NAMES[j]} has no optimum (HiGHS: {self.h.modelStatusToString(status)}): "
+                    "a mechanism that no contact limits")
+        sol = self.h.getSolution()
+        x = np.asarray(sol.col_value, dtype=np.float64)
+        y = -sign * np.asarray(sol.row_dual, dtype=np.float64) * scale / hs
+        return float(obj @ x), y
