@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ...solution import strain_gradient, strain_gradient_by_disc
+from ...solution import strain_gradient, strain_gradient_by_disc, strain_names
 from ..settings import FaceSettings
 from .lp import quiet_highs
 
@@ -31,7 +31,7 @@ __all__ = ["strain_ranges"]
 
 
 def strain_ranges(problem, U, support, in_range, free, mechanisms, *, settings: FaceSettings | None = None):
-    """``(ranges (3, 2) or None, note)``: [min, max] of each component of the strain over the dual face of the
+    """``(ranges (n_v, 2) or None, note)``: [min, max] of each component of the strain over the dual face of the
     support ``support`` (N,) bool; unique components (``free`` False) get ``[ε, ε]``.
 
     ``in_range(V)`` returns, for the columns of V (m, r), ``(|what of W v the rows of W G_B do not span|, |W v|,
@@ -51,11 +51,9 @@ def strain_ranges(problem, U, support, in_range, free, mechanisms, *, settings: 
             return None, got
         (lo, hi), rounds = got
         out[j] = strain[j] + np.array([lo, hi])
-        notes.append(f"{_NAMES[j]} over {hi - lo:.3g} ({rounds} LP(s))")
+        notes.append(f"{strain_names(problem.dimension)[j]} over {hi - lo:.3g} ({rounds} LP(s))")
     return out, "; ".join(notes) + f"; the LPs' region: {int(lp.region.sum())} disc(s)"
 
-
-_NAMES = ("ε11", "ε22", "ε12")
 
 
 class _RegionLP:
@@ -73,12 +71,14 @@ class _RegionLP:
         self.phi = phi                                           # (m, T) mechanisms of the free strain
         self.Gphi = np.asarray(problem.G @ phi) if self.T else np.zeros((problem.n_contacts, 0))
         self.grad = grad
-        self.cdisc = strain_gradient_by_disc(problem)            # (3, n, 2)
+        self.cdisc = strain_gradient_by_disc(problem)            # (n_v, n, d)
+        self.d = problem.dimension
+        self.names = strain_names(self.d)
         self.movable = (problem.disc_dof >= 0).any(axis=1) | (problem.n_gauge > 0)
         stc = active_structure(problem, self.support)
         # rattlers and discs held on one line: the discs whose own motion the face allows
         self.floppy = stc["movable"] & ((stc["total"] == 0) | stc["line"])
-        n = problem.sample.n_discs
+        n = problem.disc_dof.shape[0]
         self.region = np.zeros(n, dtype=bool)
         self.col = np.full(n, -1, dtype=np.int64)                # first of the disc's two columns
         self.row = np.full(problem.n_contacts, -1, dtype=np.int64)
@@ -113,7 +113,7 @@ class _RegionLP:
             R.append(r_i); C.append(np.full(rows.size, k)); V.append(self.Gphi[rows, k])
         for disc, sgn in ((p.contact_i[rows], 1.0), (p.contact_j[rows], -1.0)):
             ok = self.region[disc]
-            for c in (0, 1):
+            for c in range(self.d):
                 R.append(r_i[ok]); C.append(self.col[disc[ok]] + c); V.append(sgn * p.normal[rows[ok], c])
         return np.concatenate(R), np.concatenate(C), np.concatenate(V)
 
@@ -140,15 +140,15 @@ class _RegionLP:
         new = np.nonzero(discs & ~self.region)[0]
         if new.size == 0:
             return
-        self.col[new] = self.ncol + 2 * np.arange(new.size)
-        self.ncol += 2 * new.size
+        self.col[new] = self.ncol + self.d * np.arange(new.size)
+        self.ncol += self.d * new.size
         touch = discs[p.contact_i] | discs[p.contact_j]
         present = np.nonzero(touch & (self.row >= 0))[0]
         # the new columns' entries in the rows already there (column-wise)
         R, C, V = [], [], []
         for disc, sgn in ((p.contact_i[present], 1.0), (p.contact_j[present], -1.0)):
             ok = discs[disc] & ~self.region[disc]
-            for c in (0, 1):
+            for c in range(self.d):
                 R.append(self.row[present[ok]]); C.append(self.col[disc[ok]] + c - self.col[new[0]])
                 V.append(sgn * p.normal[present[ok], c])
         R, C, V = np.concatenate(R), np.concatenate(C), np.concatenate(V)
@@ -156,7 +156,7 @@ class _RegionLP:
         R, C, V = R[keep], C[keep], V[keep]
         order = np.lexsort((R, C))
         R, C, V = R[order], C[order], V[order]
-        ncols = 2 * new.size
+        ncols = self.d * new.size
         starts = np.searchsorted(C, np.arange(ncols)).astype(np.int32)
         self.h.addCols(ncols, np.zeros(ncols), np.full(ncols, -self.inf), np.full(ncols, self.inf), V.size, starts,
                        R.astype(np.int32), V)
@@ -166,7 +166,7 @@ class _RegionLP:
     def range_of(self, j, in_range, st: FaceSettings):
         """((min, max) of the change of strain j, LPs solved), or a reason (str)."""
         p = self.p
-        n = p.sample.n_discs
+        n = p.disc_dof.shape[0]
         self.grow(self.movable & (np.abs(self.cdisc[j]).max(axis=1) > 0))
         ref = in_range(self.grad[:, j])[1][0]  # |W c|: the scale of what the test leaves
         ends, total = [], 0
@@ -174,7 +174,7 @@ class _RegionLP:
             for _ in range(st.range_rounds):
                 total += 1
                 if self.region.sum() > st.range_max_discs:
-                    return (f"the range of {_NAMES[j]} needs an LP over more than FaceSettings.range_max_discs = "
+                    return (f"the range of {self.names[j]} needs an LP over more than FaceSettings.range_max_discs = "
                             f"{st.range_max_discs} discs")
                 got = self._solve(j, sign)
                 if isinstance(got, str):
@@ -195,17 +195,17 @@ class _RegionLP:
                 grow[p.contact_j[near]] |= self.floppy[p.contact_j[near]]
                 grow &= self.movable & ~self.region
                 if not grow.any():
-                    return (f"the range of {_NAMES[j]} is not exact after {total} LP(s) and its region cannot grow "
+                    return (f"the range of {self.names[j]} is not exact after {total} LP(s) and its region cannot grow "
                             f"(relative residual {rel:.2g})")
                 self.grow(grow)
             else:
-                return f"the range of {_NAMES[j]} is not exact after FaceSettings.range_rounds = {st.range_rounds} rounds"
+                return f"the range of {self.names[j]} is not exact after FaceSettings.range_rounds = {st.range_rounds} rounds"
         return (min(ends), max(ends)), total
 
     def _solve(self, j, sign):
         """max (sign = 1) or min (−1) of the change of strain j: (value, multipliers y of the rows), or a reason.
 
-        Columns: t_k (dU = h_s t φ_k), then the two components of each region disc (dU = h_s ξ); rows in units
+        Columns: t_k (dU = h_s t φ_k), then the d components of each region disc (dU = h_s ξ); rows in units
         of h_s, so that the multipliers of ``c = G_Lᵀ y`` are the row duals times scale/h_s."""
         p = self.p
         hs = p.gap_scale
@@ -213,15 +213,15 @@ class _RegionLP:
         if self.T:
             obj[:self.T] = self.grad[:, j] @ self.phi * hs
         d = np.nonzero(self.region)[0]
-        obj[self.col[d]] = self.cdisc[j][d, 0] * hs
-        obj[self.col[d] + 1] = self.cdisc[j][d, 1] * hs
+        for c in range(self.d):
+            obj[self.col[d] + c] = self.cdisc[j][d, c] * hs
         scale = max(float(np.abs(obj).max(initial=0.0)), 1e-300)
         import highspy
         self.h.changeColsCost(self.ncol, np.arange(self.ncol, dtype=np.int32), -sign * obj / scale)
         self.h.run()
         status = self.h.getModelStatus()
         if status != highspy.HighsModelStatus.kOptimal:
-            return (f"the LP of the range of {_NAMES[j]} has no optimum (HiGHS: {self.h.modelStatusToString(status)}): "
+            return (f"the LP of the range of {self.names[j]} has no optimum (HiGHS: {self.h.modelStatusToString(status)}): "
                     "a mechanism that no contact limits")
         sol = self.h.getSolution()
         x = np.asarray(sol.col_value, dtype=np.float64)

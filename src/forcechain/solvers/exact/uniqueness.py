@@ -21,20 +21,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...solution import ACTIVE_RTOL, strain_gradient
+from ...solution import ACTIVE_RTOL, strain_gradient, strain_names
 from ..settings import FaceSettings, PardisoSettings
 from .face import Stiffness, least_norm_forces
 from .strain_range import strain_ranges
 
 __all__ = ["Uniqueness", "Examined", "examine", "not_examined"]
 
-_COMPONENTS = ("ε11", "ε22", "ε12")
-
-
 @dataclass(frozen=True)
 class Uniqueness:
     """What :func:`examine` decided: ``forces_unique`` and ``strain_unique`` (True, False, or None: not decided,
-    ``note`` says why), ``n_self_stresses`` (None: not counted), ``strain_range`` ((3, 2) [min, max] per
+    ``note`` says why), ``n_self_stresses`` (None: not counted), ``strain_range`` ((n_v, 2) [min, max] per
     component of ``Solution.strain``, or None: not computed), ``note`` (how each was decided)."""
 
     forces_unique: bool | None
@@ -216,7 +213,12 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings, partial: str):
     """(strain_unique, strain_range, note) on the face of the support ``support`` (the face's largest support
     unless ``partial``), through the bordered solve ``row`` or the stiffness ``stiff``."""
     grad = strain_gradient(problem)
+    names = strain_names(problem.dimension)
     S = np.nonzero(support)[0]
+    if grad is None:
+        if row is not None:
+            row[2]()
+        return None, None, "strain not decided (a network without direction labels has no strain of eq. 7)"
     if row is None and stiff is None:
         return None, None, "strain not decided (no factor of the active set at hand)"
     if stiff is not None:
@@ -233,11 +235,11 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings, partial: str):
             return True, rng, "strain unique (its gradient is in the row space of the active set)"
         if partial:
             return None, None, ("strain not decided: the gradient of " + ", ".join(
-                c for c, u in zip(_COMPONENTS, unique) if not u) + " is not in the row space of the least-norm "
+                c for c, u in zip(names, unique) if not u) + " is not in the row space of the least-norm "
                 "forces' support, which may not be the optimal face's largest")
         rng, note = strain_ranges(problem, U, support, in_range, ~unique, mech, settings=st)
-        names = ", ".join(c for c, u in zip(_COMPONENTS, unique) if not u)
-        return False, rng, f"strain not unique ({names} free on the face: {note})"
+        free = ", ".join(c for c, u in zip(names, unique) if not u)
+        return False, rng, f"strain not unique ({free} free on the face: {note})"
     finally:
         if row is not None:
             row[2]()
