@@ -82,12 +82,15 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
         """(Solution or None, certificate) of an exact solve's answer, its closed contacts without force left
         out, examined for uniqueness (the least-norm point of its face if its forces are not unique)."""
         a, f, k = without_forceless(problem, a, f)
-        cert = certify(problem, f, U_, a, tol, self_stress_free=True)
+        # the route proved the set free of self-stress (a subset of it, without its forceless contacts, too),
+        # or it did not (SuperLU): then the face decides
+        proved = exact.proved
+        cert = certify(problem, f, U_, a, tol, self_stress_free=True if proved else None)
         if not cert.ok:
             return None, cert
         left = f" ({k} closed contact(s) without force left out)" if k else ""
         report("examining the optimal face")
-        ex = examine(problem, f, U_, a, exact=exact, proved=True, settings=face, pardiso=exact.pardiso)
+        ex = examine(problem, f, U_, a, exact=exact, proved=proved, settings=face, pardiso=exact.pardiso)
         if ex is None:
             uq = not_examined("forces not decided: the active set closes a self-stress with other closed contacts, "
                               "and the least-norm point of the face could not be computed")

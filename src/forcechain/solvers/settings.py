@@ -167,12 +167,16 @@ class FaceSettings:
     #: ... each round's optimum accepted for the whole face when what its dual leaves of the strain gradient is
     #: in the row space of G_C to this relative residual.
     range_rtol: float = 1e-6
+    #: A strain component whose range over the face is at most this times h_s/a (a typical strain) is unique
+    #: (the LPs' rounding: 1e-12–1e-10 of it where a support that is not the face's largest left a component
+    #: outside its row space).
+    range_unique_rtol: float = 1e-7
     #: Without MKL PARDISO the self-stresses of a face are counted by a dense SVD up to this many entries of G_C.
     dense_max_entries: int = 4_000_000
 
     def __post_init__(self):
         for name, ex in (("closed_rtol", 1e-9), ("rowspace_rtol", 1e-8), ("equilibrium_rtol", 1e-9),
-                         ("range_rtol", 1e-6)):
+                         ("range_rtol", 1e-6), ("range_unique_rtol", 1e-7)):
             _number(name, getattr(self, name), 0.0, ex, open_low=True)
         for name, ex in (("extension_max_columns", 128), ("fresh_max_unknowns", 300_000), ("least_norm_max_contacts", 20_000),
                          ("face_lp_max_contacts", 20_000), ("range_rounds", 40), ("range_max_discs", 2_000),

@@ -127,11 +127,11 @@ class Stiffness:
         return U, res
 
     def row_space_residuals(self, V):
-        """For the columns v of V (m, r): ``(|W v − K x|, |W v|, mechanisms)``: what of W v is not in range K after
-        refinement (zero when v ∈ range G_Cᵀ), the norm of W v, and the U-space mechanisms ``W (W v − K x)``."""
+        """For the columns v of V (m, r): ``(|W v − K x|, |W v|)``: what of W v is not in range K after
+        refinement (zero when v ∈ range G_Cᵀ), and the norm of W v."""
         WV = self.w[:, None] * np.asarray(V, dtype=np.float64).reshape(self.m, -1)
         _, r = self.solve_refined(WV)
-        return np.linalg.norm(r, axis=0), np.linalg.norm(WV, axis=0), self.w[:, None] * r
+        return np.linalg.norm(r, axis=0), np.linalg.norm(WV, axis=0)
 
     def free(self):
         if self._fac is not None:

@@ -108,6 +108,11 @@ class ExactSolver:
         self.reuse = reuse and self.backend == "pardiso"
         self._base = None
         self.updates = 0  # solves done through the kept factor
+        #: whether the last solve's route proved its set free of self-stress (the bordered LDLᵀ's inertia, its
+        #: updates', the contact-space Cholesky); SuperLU's LU of a singular bordered matrix can still return an
+        #: answer that closes the set and balances the load (a periodic 16×18 cell of two-valued δ: a set of 359
+        #: contacts with a self-stress, its forces 0.094 f_s from another point of the same optimal face)
+        self.proved = False
 
     def __enter__(self):
         return self
@@ -172,6 +177,7 @@ class ExactSolver:
         active = np.asarray(active, dtype=bool)
         idx = np.nonzero(active)[0]
         U0 = np.asarray(U0, dtype=np.float64)
+        self.proved = False
         if idx.size == 0:
             return None, U0, "empty active set"
         name = self.backend
@@ -182,6 +188,7 @@ class ExactSolver:
             out = self._base.solve(idx, U0)
             if out is not None:
                 self.updates += 1
+                self.proved = True
                 return out
         out = None
         # the complete lattice lines of the set, once for every route that picks J (lines.pick_rows)
@@ -201,6 +208,7 @@ class ExactSolver:
         if out is None:
             out = exact_gram(problem, idx, U0, name, lines=lines, settings=st, pardiso=self.pardiso)
         if out is not None:
+            self.proved = out[0] is not None
             return out
         if name == "pardiso" and idx.size > st.bordered_metis_max_contacts:
             # SuperLU's LU of the bordered matrix in the METIS order takes minutes at 10⁶ discs, and the mending

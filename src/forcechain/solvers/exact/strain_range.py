@@ -6,17 +6,21 @@ unique (its gradient c is not in the row space of G_B) ranges over ``c·U* + [mi
 On the whole face they are as large as the problem (125 s for HiGHS at 9 359 unknowns, against 3 s for the
 solve), so they are solved on a region and grown until they are exact:
 
-* unknowns: the displacements ξ of the discs of a region D (both components, a gauge-pinned disc's too: the
-  discs outside D stand still, which fixes the rigid motions instead of the pins; strain, gaps and the
-  face do not depend on a rigid motion), and, where the strain is a degree of freedom, one amplitude t_k per
-  free component k along the mechanism ``φ_k`` that the row-space test left (its ε part spans the face's);
-* rows: every contact that D or a φ_k moves, an equality for those of B, ``≤ gap`` for the others;
-* start: D = the discs the strain's gradient touches (the perimeter under the pressure boundary condition),
-  nothing where the strain is a degree of freedom;
+* unknowns: the displacements ξ of the particles of a region D (all d components, a gauge-pinned particle's
+  too: the particles outside D stand still, which fixes the rigid motions instead of the pins; strain, gaps
+  and the face do not depend on a rigid motion), and, where the strain is a degree of freedom, the change t_k
+  of each free component k (its own column of G);
+* rows: every contact that D or a t_k moves, an equality for those of B, ``≤ gap`` for the others;
+* start: D = the particles the strain's gradient touches (the perimeter under the pressure boundary
+  condition); where the strain is a degree of freedom, which moves every contact, every movable particle
+  but one (the one left out fixes the translations): the whole face in one LP;
 * exactness: the region's optimum is the face's when its multipliers y leave ``r = c − G_Lᵀ y`` in the row
   space of G_B (then ``c = G_Bᵀ z + G_Nᵀ y`` with y ≥ 0 on N: the face's LP dual is feasible at the same
-  value), which one solve with the active set's factor tests; else D grows by the discs of the rows whose
-  multiplier is not zero, and the LP is solved again.
+  value), which one solve with the active set's factor tests, or when D holds every movable particle but
+  one; else D grows by the particles of the rows whose multiplier is not zero, and the LP is solved again.
+
+Measured (pressure hexagons p = 12 and 20, continuous δ, each component's range against HiGHS's LP on the
+whole face): the same to 5e-15 of the strain, 2–14 LPs a component.
 """
 from __future__ import annotations
 
@@ -30,20 +34,31 @@ from .lp import quiet_highs
 __all__ = ["strain_ranges"]
 
 
-def strain_ranges(problem, U, support, in_range, free, mechanisms, *, settings: FaceSettings | None = None):
-    """``(ranges (n_v, 2) or None, note)``: [min, max] of each component of the strain over the dual face of the
-    support ``support`` (N,) bool; unique components (``free`` False) get ``[ε, ε]``.
 
-    ``in_range(V)`` returns, for the columns of V (m, r), ``(|what of W v the rows of W G_B do not span|, |W v|,
-    mechanisms)`` (W the strain-column weights); ``mechanisms`` (m, 3): those the strain gradients leave (used
-    where ``free``). One LP, warm-started from its last basis, serves every component and both ends: its region
-    only grows."""
+def strain_ranges(problem, U, support, in_range, free, *, settings: FaceSettings | None = None):
+    """``(ranges (n_v, 2) or None, note)``: [min, max] of each component of the strain over the dual face of the
+    support ``support`` (N,) bool; components not ``free`` (unique) get ``[ε, ε]``.
+
+    ``in_range(V)`` returns, for the columns of V (m, r), ``(|what of W v the rows of W G_B do not span|,
+    |W v|)`` (W the strain-column weights). One LP, warm-started from its last basis, serves every component
+    and both ends: its region only grows."""
     st = settings or FaceSettings()
     grad = strain_gradient(problem)
     strain = grad.T @ U
     out = np.column_stack([strain, strain])
     T = np.nonzero(free)[0] if problem.n_strain else np.zeros(0, dtype=np.int64)
-    lp = _RegionLP(problem, U, support, mechanisms[:, T], grad)
+    m, ns = problem.n_dof, problem.n_strain
+    phi = np.zeros((m, T.size))
+    phi[m - ns + T, np.arange(T.size)] = 1.0  # the free strain components' own columns
+    lp = _RegionLP(problem, U, support, phi, grad)
+    if T.size:
+        # the strain moves every contact: the whole face at once (one particle left out fixes the translations)
+        everyone = lp.movable.copy()
+        everyone[np.argmax(everyone)] = False
+        if int(everyone.sum()) > st.range_max_discs:
+            return None, (f"the range of a strain degree of freedom needs an LP over the whole sample, more than "
+                          f"FaceSettings.range_max_discs = {st.range_max_discs} particles")
+        lp.grow(everyone)
     notes = []
     for j in np.nonzero(free)[0]:
         got = lp.range_of(j, in_range, st)
@@ -68,7 +83,7 @@ class _RegionLP:
         gap = problem.h0 - problem.G @ U
         self.room = np.maximum(gap, 0.0) / problem.gap_scale     # rhs of the open rows, in units of h_s
         self.T = phi.shape[1]
-        self.phi = phi                                           # (m, T) mechanisms of the free strain
+        self.phi = phi                                           # (m, T) the free strain components' columns
         self.Gphi = np.asarray(problem.G @ phi) if self.T else np.zeros((problem.n_contacts, 0))
         self.grad = grad
         self.cdisc = strain_gradient_by_disc(problem)            # (n_v, n, d)
@@ -80,7 +95,7 @@ class _RegionLP:
         self.floppy = stc["movable"] & ((stc["total"] == 0) | stc["line"])
         n = problem.disc_dof.shape[0]
         self.region = np.zeros(n, dtype=bool)
-        self.col = np.full(n, -1, dtype=np.int64)                # first of the disc's two columns
+        self.col = np.full(n, -1, dtype=np.int64)                # first of the particle's d columns
         self.row = np.full(problem.n_contacts, -1, dtype=np.int64)
         self.rows = np.zeros(0, dtype=np.int64)                  # the contact of each row
         self.ncol = self.T
@@ -90,7 +105,7 @@ class _RegionLP:
         if self.T:
             self.h.addCols(self.T, np.zeros(self.T), np.full(self.T, -self.inf), np.full(self.T, self.inf), 0,
                            np.zeros(self.T, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
-            moved = np.abs(self.Gphi).max(axis=1) > 1e-13 * max(float(np.abs(self.Gphi).max()), 1e-300)
+            moved = np.abs(self.Gphi).max(axis=1) > 0
             rows = np.nonzero(moved)[0]
             if self.T == 1:
                 # rows that only t moves are bounds on t: the tightest of each sign is all they say (a row that a
@@ -182,7 +197,10 @@ class _RegionLP:
                 value, y = got
                 r = self.grad[:, j] - p.G[self.rows].T @ y
                 rel = in_range(r)[0][0] / max(ref, 1e-300) if np.any(r) else 0.0
-                if rel <= st.range_rtol:
+                # a region of every movable particle but at most one is the whole face (the one left out fixes
+                # the translations, which change neither a gap nor the strain): its LP is the face's, whatever the
+                # test leaves at rounding (2.8e-6 on a periodic 16×18 cell)
+                if rel <= st.range_rtol or (self.movable & ~self.region).sum() <= 1:
                     ends.append(value)
                     break
                 # grow by the discs of the rows that bind, and the rattlers and line discs next to them

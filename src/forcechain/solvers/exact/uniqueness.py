@@ -60,7 +60,7 @@ class Examined:
 
 
 class _RowSpace:
-    """``in_range(V) -> (residual norms, input norms, mechanisms)`` for the columns of V (what of ``W v`` the rows
+    """``in_range(V) -> (residual norms, input norms)`` for the columns of V (what of ``W v`` the rows
     of ``W G_B`` do not span) through a bordered solve of B: the U part of ``K⁻¹ [W v; 0]``."""
 
     def __init__(self, solve, w, m, k):
@@ -72,7 +72,7 @@ class _RowSpace:
         rhs = np.zeros((self.m + self.k, V.shape[1]))
         rhs[:self.m] = WV
         u = self.solve(rhs)[:self.m]  # the U part: what of W v the rows of W G_C do not span
-        return np.linalg.norm(u, axis=0), np.linalg.norm(WV, axis=0), self.w[:, None] * u
+        return np.linalg.norm(u, axis=0), np.linalg.norm(WV, axis=0)
 
 
 def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSettings | None = None,
@@ -93,7 +93,7 @@ def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSet
         unique, how = _closed_join(problem, idx, extra, exact, st)
         if unique:
             row = exact.bordered_solve(idx, fresh=problem.n_dof <= st.fresh_max_unknowns)
-            strain = _strain(problem, U, active, row, None, st, "")
+            strain = _strain(problem, U, active, row, None, st)
             return Examined(force, U, active, Uniqueness(True, 0, *strain[:2], f"forces unique ({how}); {strain[2]}"),
                             False, "")
         if unique is None:
@@ -123,11 +123,10 @@ def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSet
         if proved and unique is True:
             # the face is the exact solve's point: keep it as it is (its own factor serves the strain test)
             row = exact.bordered_solve(idx, fresh=problem.n_dof <= st.fresh_max_unknowns)
-            strain = _strain(problem, U, active, row, None, st, "")
+            strain = _strain(problem, U, active, row, None, st)
             return Examined(force, U, active, Uniqueness(True, 0, strain[0], strain[1], f"{fnote}; {strain[2]}"),
                             False, "")
-        face_is_b = rest == 0 or unique is True
-        strain = _strain(problem, U_ln, support, None, stiff, st, "" if face_is_b else "partial")
+        strain = _strain(problem, U_ln, support, None, stiff, st)
         how = f"the forces of least norm on the optimal face of the {int(closed.sum())} closed contacts ({msg})"
         return Examined(np.where(support, f_ln, 0.0), U_ln, support,
                         Uniqueness(unique, n_ss, strain[0], strain[1], f"{fnote}; {strain[2]}"), True, how)
@@ -209,9 +208,9 @@ def _face_is_a_point(problem, closed, support, st: FaceSettings, pardiso=None):
     return True, "forces unique (the LP over the face puts no force outside the least-norm support)"
 
 
-def _strain(problem, U, support, row, stiff, st: FaceSettings, partial: str):
+def _strain(problem, U, support, row, stiff, st: FaceSettings):
     """(strain_unique, strain_range, note) on the face of the support ``support`` (the face's largest support
-    unless ``partial``), through the bordered solve ``row`` or the stiffness ``stiff``."""
+    or not), through the bordered solve ``row`` or the stiffness ``stiff`` (else a stiffness of its own)."""
     grad = strain_gradient(problem)
     names = strain_names(problem.dimension)
     S = np.nonzero(support)[0]
@@ -219,27 +218,42 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings, partial: str):
         if row is not None:
             row[2]()
         return None, None, "strain not decided (a network without direction labels has no strain of eq. 7)"
+    own = None
     if row is None and stiff is None:
-        return None, None, "strain not decided (no factor of the active set at hand)"
+        # no bordered factor of the support at hand (the contact-space route solved it): its stiffness
+        own = stiff = Stiffness(problem, S, settings=st)
+        if not stiff.available:
+            own.free()
+            return None, None, f"strain not decided (no factorisation of the active set: {stiff.how})"
     if stiff is not None:
         in_range = stiff.row_space_residuals
     else:
         solve, w, free, how = row
         in_range = _RowSpace(solve, w, problem.n_dof, S.size)
     try:
-        res, ref, mech = in_range(grad)
+        res, ref = in_range(grad)
         unique = res <= st.rowspace_rtol * ref
         strain = grad.T @ U
         if unique.all():
             rng = np.column_stack([strain, strain])
             return True, rng, "strain unique (its gradient is in the row space of the active set)"
-        if partial:
-            return None, None, ("strain not decided: the gradient of " + ", ".join(
-                c for c, u in zip(names, unique) if not u) + " is not in the row space of the least-norm "
-                "forces' support, which may not be the optimal face's largest")
-        rng, note = strain_ranges(problem, U, support, in_range, ~unique, mech, settings=st)
-        free = ", ".join(c for c, u in zip(names, unique) if not u)
+        # the dual face is {U : G U ≤ h0, G_B U = h0_B} for the support B of any optimal forces, so the LPs are
+        # exact on it; a component whose gradient is not in the row space of a support that is not the face's
+        # largest may still be unique: its range then has no width
+        rng, note = strain_ranges(problem, U, support, in_range, ~unique, settings=st)
+        if rng is None:
+            return None, None, f"strain not decided ({note})"
+        width = rng[:, 1] - rng[:, 0]
+        scale = problem.gap_scale / problem.length_scale  # a typical strain (ᾱ/2 on the lattice)
+        wide = width > st.range_unique_rtol * scale
+        if not wide.any():
+            return True, np.column_stack([strain, strain]), (
+                "strain unique (the range over the optimal face of the components outside the row space of the "
+                f"active set is below FaceSettings.range_unique_rtol: {note})")
+        free = ", ".join(c for c, u in zip(names, wide) if u)
         return False, rng, f"strain not unique ({free} free on the face: {note})"
     finally:
         if row is not None:
             row[2]()
+        if own is not None:
+            own.free()
