@@ -70,6 +70,8 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
     """
     f0, U0 = force, U
     fs = problem.force_scale
+    rp = repair or RepairSettings()
+    held = []  # a certified answer that is not exact, returned if no exact one follows
     active = f0 > ACTIVE_RTOL * fs if active is None else np.asarray(active, dtype=bool)
     report = report or (lambda status: None)
 
@@ -89,6 +91,16 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
         if not cert.ok:
             return None, cert
         left = f" ({k} closed contact(s) without force left out)" if k else ""
+        if cert.equilibrium > rp.exact_rtol:
+            # least-squares forces of a set that carries the load only to within the tolerance: not an exact
+            # answer; held while the mending rounds and the face look for one
+            if not held:
+                held.append(solution(a, f, U_, "optimal", (
+                    f"{what}; {how}{left}; certified, but the set carries the load only to a residual of "
+                    f"{cert.equilibrium:.2g} (not rounding: above RepairSettings.exact_rtol = {rp.exact_rtol:g})"),
+                    cert, not_examined("not decided: the forces are the least-squares forces of a set that does not "
+                                       "carry the load exactly, not an exact solve"), False))
+            return None, cert
         report("examining the optimal face")
         ex = examine(problem, f, U_, a, exact=exact, proved=proved, settings=face, pardiso=exact.pardiso)
         if ex is None:
@@ -148,6 +160,8 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
             sol = face_solution(f0, U0)
             if sol is not None:
                 return sol
+    if held:
+        return held[0]
     cert0 = certify(problem, f0, U0, active, tol)
     if cert0.ok:
         return solution(active, f0, U0, "optimal", f"{what}; certified ({msg} not used)", cert0,
