@@ -146,28 +146,36 @@ def test_pressure_strain_range_matches_an_independent_lp_on_the_face(seed):
     assert (rng[:, 1] - rng[:, 0]).max() > 1e-4 * 0.01
 
 
-def test_the_dof_balance_counts_the_pinned_disc():
-    """dof_balance = n_self_stresses − (mechanisms beyond the rattlers' and the local ones), with the
-    mechanisms counted by a dense rank of G_C: an identity that holds only if the pinned discs count as loaded
-    discs with d components each, less the n_gauge rigid motions."""
+@pytest.mark.parametrize(("seed", "role"), [(3, "line"), (4, "line"), (9, "rattler"), (14, "rattler")])
+def test_the_dof_balance_counts_the_pinned_disc(seed, role):
+    """Periodic 24×28 cells whose pinned disc 0 is a chain or single-contact disc, or a rattler: the pin
+    fixes the translations, not the disc's own slide, so the balance is zero (isostatic: the only mechanisms
+    are the rattlers' and the line discs' slides), and it equals n_self_stresses less the further mechanisms
+    that a dense rank of G_C leaves (nullity − d·rattlers − local mechanisms). Counting the pinned disc as
+    fixed gave −1 (line) and −2 (rattler) on these cells."""
     from forcechain.certificate import active_structure
-    cases = 0
-    for bc, sample in [("periodic", fc.periodic_cell(10, 12, seed=s)) for s in range(6)] + \
-                      [("pressure", fc.hexagon(6, seed=s)) for s in range(3)]:
-        p = fc.assemble(sample, bc, (1.0, 0.6, 0.0))
+    p = fc.assemble(fc.periodic_cell(24, 28, seed=seed), "periodic", (1.0, 1.0, 0.0))
+    s = fc.solve(p, method="ipm", progress=False)
+    st = active_structure(p, s.active)
+    assert (st["line"][0] if role == "line" else st["total"][0] == 0)
+    iso = s.certificate.isostaticity
+    rank = np.linalg.matrix_rank(p.G[s.active].toarray())
+    further = (p.n_dof - rank) - p.dimension * iso.n_rattlers - iso.n_mechanisms
+    assert iso.dof_balance == (s.n_active - rank) - further == 0
+    assert s.n_self_stresses == 0 and s.forces_unique is True
+
+
+def test_the_dof_balance_identity_on_pressure_hexagons():
+    """The same identity under the pressure BC (pins on discs A and B: three rigid motions), where perimeter
+    mechanisms make the balance negative."""
+    for seed in range(3):
+        p = fc.assemble(fc.hexagon(6, seed=seed), "pressure", (1.0, 0.6, 0.0))
         s = fc.solve(p, method="highs", progress=False)
         iso = s.certificate.isostaticity
-        Gc = p.G[s.active].toarray()
-        rank = np.linalg.matrix_rank(Gc)
-        n_ss, nullity = s.n_active - rank, p.n_dof - rank
-        st = active_structure(p, s.active)
-        d = p.dimension
-        further = nullity - d * iso.n_rattlers - iso.n_mechanisms
+        rank = np.linalg.matrix_rank(p.G[s.active].toarray())
+        further = (p.n_dof - rank) - p.dimension * iso.n_rattlers - iso.n_mechanisms
         assert further >= 0
-        assert iso.dof_balance == n_ss - further, (bc, sample.seed)
-        pinned = np.nonzero((p.disc_dof < 0).any(axis=1))[0]
-        cases += int(st["line"][pinned].any() or (st["total"][pinned] == 0).any())
-    assert cases >= 1, "no sample had a pinned disc on a line or rattling: the test would not see the count"
+        assert iso.dof_balance == (s.n_active - rank) - further
 
 
 def test_an_iterate_certified_as_it_is_is_not_exact(monkeypatch):
