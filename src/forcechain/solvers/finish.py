@@ -63,7 +63,9 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
     The exact solution is kept when it certifies; otherwise the set is mended by :func:`repair_rounds`;
     otherwise (unless the exact solver is a quick one) the forces of least norm on the face of the method's
     closed contacts are tried (:func:`~forcechain.solvers.exact.uniqueness.examine`: a set with self-stresses
-    has no exact solve of its own); otherwise the method's own (force, U) is certified (``exact`` False)
+    has no exact solve of its own); otherwise an exact solve certified although its set carries the load only
+    to a residual above ``RepairSettings.exact_rtol`` (held meanwhile), or else the method's own (force, U), is
+    certified with ``exact`` False
     and, if that fails too, the result is marked failed. Every exact answer is examined for uniqueness, and
     one whose forces are not unique is replaced by the least-norm point of its face. Closed contacts without
     force leave every set before it is certified (:func:`without_forceless`).

@@ -102,6 +102,9 @@ class _RegionLP:
         self.inf = highspy.kHighsInf
         self.h = quiet_highs()
         self.h.setOptionValue("solver", "simplex")
+        # the primal simplex: the same ranges, 4.7× faster on a pressure hexagon p = 20 (17 LPs: 1.0 s against
+        # 4.8 s for the dual) and 7× on an FCC cell 4×4×4 (12 LPs: 8.7 s against 61 s)
+        self.h.setOptionValue("simplex_strategy", 4)
         if self.T:
             self.h.addCols(self.T, np.zeros(self.T), np.full(self.T, -self.inf), np.full(self.T, self.inf), 0,
                            np.zeros(self.T, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0))
