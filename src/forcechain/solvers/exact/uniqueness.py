@@ -220,7 +220,12 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings):
         return None, None, "strain not decided (a network without direction labels has no strain of eq. 7)"
     own = None
     if row is None and stiff is None:
-        # no bordered factor of the support at hand (the contact-space route solved it): its stiffness
+        # no bordered factor of the support at hand (the contact-space route solved it): its stiffness, below
+        # the size where a factorisation costs a large part of the solve
+        if problem.n_dof > st.fresh_max_unknowns:
+            return None, None, (f"strain not decided: no factor of the active set at hand, and a factorisation of "
+                                f"{problem.n_dof} unknowns is above FaceSettings.fresh_max_unknowns = "
+                                f"{st.fresh_max_unknowns}")
         own = stiff = Stiffness(problem, S, settings=st)
         if not stiff.available:
             own.free()
