@@ -236,3 +236,20 @@ def test_the_cli_warns_on_stderr_when_the_forces_are_not_unique(tmp_path, capsys
                "--no-progress", "--json"])
     out = capsys.readouterr()
     assert rc == 0 and "not unique" not in out.err
+
+
+def test_auto_falls_back_when_ipm_is_certified_but_not_exact(monkeypatch):
+    import dataclasses
+    import forcechain.solvers as S
+    p = fc.assemble(fc.periodic_cell(24, 28, seed=1), "periodic", (1.0, 1.0, 0.0))
+    assert p.n_contacts >= S.AUTO_IPM_MIN_CONTACTS
+    real = S.METHODS["ipm"]
+
+    def not_exact(problem, **kw):
+        sol = real[0](problem, **kw)
+        return dataclasses.replace(sol, exact=False, message="an iterate (test)")
+
+    monkeypatch.setitem(S.METHODS, "ipm", (not_exact, real[1], real[2]))
+    sol = fc.solve(p, method="auto", progress=False)
+    assert sol.success and sol.exact
+    assert sol.message.startswith("auto: ipm certified but not exact (an iterate (test)); fell back to highs-ds")

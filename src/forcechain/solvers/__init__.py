@@ -60,6 +60,10 @@ AUTO_FALLBACK = "highs-ds"
 #: Below this many contacts "auto" goes straight to AUTO_FALLBACK, which is faster there (the two cross near
 #: 600–1000 contacts; docs/benchmarks.md, "solve.auto_ipm_min_contacts").
 AUTO_IPM_MIN_CONTACTS = 1000
+#: "auto" also falls back when ipm's answer is certified but not exact (``Solution.exact`` False: its own
+#: iterate, or least-squares forces of a set that carries the load only to the tolerance), up to this many
+#: contacts: HiGHS takes minutes above (docs/benchmarks.md); beyond, the answer is returned as it is, marked.
+AUTO_EXACT_FALLBACK_MAX_CONTACTS = 100_000
 
 
 def available_methods() -> list[str]:
@@ -74,7 +78,8 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
     problem : Problem (from :func:`forcechain.assemble`).
     method : one of :func:`available_methods`; ``"auto"`` is the fastest exact method: "ipm"
         (HiGHS below AUTO_IPM_MIN_CONTACTS contacts), falling back to HiGHS dual simplex when
-        the ipm certificate fails (the message says so).
+        the ipm certificate fails, or (up to AUTO_EXACT_FALLBACK_MAX_CONTACTS contacts) when its answer is
+        certified but not exact (the message says so).
     tol : tolerance of every relative certificate residual.
     settings : the method's frozen settings (:class:`IPMSettings`, :class:`HighsSettings`,
         :class:`ViscousSettings`); None: the defaults.
@@ -100,4 +105,11 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
         return dataclasses.replace(
             fb, message=f"auto: {name} not certified ({sol.message}); fell back to {AUTO_FALLBACK}: {fb.message}",
             solve_seconds=sol.solve_seconds + fb.solve_seconds)
+    if (method == "auto" and name != AUTO_FALLBACK and not sol.exact
+            and problem.n_contacts <= AUTO_EXACT_FALLBACK_MAX_CONTACTS):
+        fb = METHODS[AUTO_FALLBACK][0](problem, tol=tol)
+        if fb.success and fb.exact:
+            return dataclasses.replace(
+                fb, message=f"auto: {name} certified but not exact ({sol.message}); fell back to {AUTO_FALLBACK}: "
+                            f"{fb.message}", solve_seconds=sol.solve_seconds + fb.solve_seconds)
     return sol
