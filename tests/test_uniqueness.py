@@ -238,6 +238,7 @@ def test_the_cli_warns_on_stderr_when_the_forces_are_not_unique(tmp_path, capsys
     assert rc == 0 and "not unique" not in out.err
 
 
+@pytest.mark.slow
 def test_auto_falls_back_when_ipm_is_certified_but_not_exact(monkeypatch):
     import dataclasses
     import forcechain.solvers as S
