@@ -93,7 +93,7 @@ def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSet
         unique, how = _closed_join(problem, idx, extra, exact, st)
         if unique:
             row = exact.bordered_solve(idx, fresh=problem.n_dof <= st.fresh_max_unknowns)
-            strain = _strain(problem, U, active, row, None, st)
+            strain = _strain(problem, U, active, row, None, st, maximal=True)
             return Examined(force, U, active, Uniqueness(True, 0, *strain[:2], f"forces unique ({how}); {strain[2]}"),
                             False, "")
         if unique is None:
@@ -123,10 +123,10 @@ def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSet
         if proved and unique is True:
             # the face is the exact solve's point: keep it as it is (its own factor serves the strain test)
             row = exact.bordered_solve(idx, fresh=problem.n_dof <= st.fresh_max_unknowns)
-            strain = _strain(problem, U, active, row, None, st)
+            strain = _strain(problem, U, active, row, None, st, maximal=True)
             return Examined(force, U, active, Uniqueness(True, 0, strain[0], strain[1], f"{fnote}; {strain[2]}"),
                             False, "")
-        strain = _strain(problem, U_ln, support, None, stiff, st)
+        strain = _strain(problem, U_ln, support, None, stiff, st, maximal=unique is True)
         how = f"the forces of least norm on the optimal face of the {int(closed.sum())} closed contacts ({msg})"
         return Examined(np.where(support, f_ln, 0.0), U_ln, support,
                         Uniqueness(unique, n_ss, strain[0], strain[1], f"{fnote}; {strain[2]}"), True, how)
@@ -208,9 +208,11 @@ def _face_is_a_point(problem, closed, support, st: FaceSettings, pardiso=None):
     return True, "forces unique (the LP over the face puts no force outside the least-norm support)"
 
 
-def _strain(problem, U, support, row, stiff, st: FaceSettings):
-    """(strain_unique, strain_range, note) on the face of the support ``support`` (the face's largest support
-    or not), through the bordered solve ``row`` or the stiffness ``stiff`` (else a stiffness of its own)."""
+def _strain(problem, U, support, row, stiff, st: FaceSettings, *, maximal: bool = False):
+    """(strain_unique, strain_range, note) on the face of the support ``support``, through the bordered solve
+    ``row`` or the stiffness ``stiff`` (else a stiffness of its own). ``maximal``: the support is the optimal
+    face's largest (the forces are unique), so a gradient outside its row space is a strain that is not unique
+    even where its range is not computed."""
     grad = strain_gradient(problem)
     names = strain_names(problem.dimension)
     S = np.nonzero(support)[0]
@@ -247,6 +249,9 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings):
         # largest may still be unique: its range then has no width
         rng, note = strain_ranges(problem, U, support, in_range, ~unique, settings=st)
         if rng is None:
+            if maximal:
+                free = ", ".join(c for c, u in zip(names, unique) if not u)
+                return False, None, f"strain not unique ({free} free on the face; its range not computed: {note})"
             return None, None, f"strain not decided ({note})"
         width = rng[:, 1] - rng[:, 0]
         scale = problem.gap_scale / problem.length_scale  # a typical strain (ᾱ/2 on the lattice)
