@@ -121,7 +121,10 @@ def test_an_interior_point_on_a_single_precision_whole_matrix_agrees_with_highs(
 
 
 class _Declining:
-    """An exact solver that declines every set: finish then certifies the iterate's own (f, U)."""
+    """An exact solver that declines every set: finish then certifies the iterate's own (f, U). It is a quick
+    one (no least-norm point of the face is tried) and proves nothing."""
+
+    quick, proved, pardiso = True, False, None
 
     def __call__(self, active, U0):
         return None, U0, "declined by the test"
@@ -157,10 +160,10 @@ def test_a_solution_certified_only_from_the_iterate_is_held_while_an_exact_one_m
     assert len(calls) >= 2
     assert sol.success
     if later == "exact":
-        assert sol.certificate.isostaticity.self_stress_free is True
+        assert sol.certificate.isostaticity.self_stress_free is True and sol.exact
         agree(ref, sol)
     else:
-        assert sol.certificate.isostaticity.self_stress_free is not True
+        assert sol.certificate.isostaticity.self_stress_free is not True and not sol.exact
         assert "declined by the test not used" in sol.message and "no exact set followed" in sol.message
         assert sol.iterations == calls[0]
 
