@@ -27,12 +27,16 @@ class Isostaticity:
     ``dof_balance = n_active − (n_dof_loaded − n_mechanisms)``, ``n_mechanisms`` the local mechanisms of the
     loaded particles (:func:`active_structure`: in 2-D the sideways slide of each disc held on one line, the
     chain and single-contact discs; in 3-D two for a sphere on a straight chain, one for coplanar contacts): zero
-    when those are the only mechanisms of the active network (docs/theory.md, "Identities that hold sample by
-    sample"), negative by the number of further mechanisms (a global translation when the pinned disc is itself
-    a chain disc or a rattler, and, on a free boundary, pairs of perimeter discs balanced by the lattice-aligned
-    load with fewer contacts). Positive would mean a self-stress. ``self_stress_free`` is the rank test (rank G_C = N*): dense
-    when ``n_active ≤ RANK_TEST_MAX``, or proved by the nonsingular bordered
-    factorisation of the exact solve; None when neither was done.
+    when those and the rigid motions are the only mechanisms of the active network (docs/theory.md, "Identities
+    that hold sample by sample"), negative by the number of further mechanisms (on a free boundary, pairs of
+    perimeter discs balanced by the lattice-aligned load with fewer contacts, say), positive by the number of
+    self-stresses when there is no further mechanism. The gauge pins are counted as the rigid motions they
+    remove, not as fixed particles: a pinned particle (periodic cells: particle 0; pressure: discs A and B) is a
+    loaded, chain, single or rattler particle like any other, and ``n_dof_loaded`` is the d components of each
+    loaded particle, plus the strain, less the ``n_gauge`` rigid motions. ``self_stress_free`` is the rank test
+    (rank G_C = N*): dense when ``n_active ≤ RANK_TEST_MAX``, proved by the nonsingular bordered factorisation
+    of the exact solve, or ``n_self_stresses == 0`` of the rank-revealing factorisation of the optimal face
+    (:mod:`forcechain.solvers.exact.face`); None when none was done.
     """
 
     n_active: int
@@ -75,9 +79,11 @@ def active_structure(problem, active: np.ndarray) -> dict:
 
     A loaded particle with f free components whose active normals span r of them (on those components) has
     f − r local mechanisms: a disc held on one lattice line slides sideways (2-D: one), a sphere on a straight
-    chain in two directions, one held by coplanar contacts out of their plane; a pinned component (the gauge
-    pins) removes the motion along it. ``line``: the particles whose normals span one direction (chains and
-    single contacts)."""
+    chain in two directions, one held by coplanar contacts out of their plane. The gauge
+    pins remove rigid motions, not local ones: a pinned particle counts with all its d components, like any
+    other, and :func:`isostaticity` takes the ``n_gauge`` rigid motions off the count of degrees of freedom.
+    ``movable``: every particle but the wall particles. ``line``: the particles whose normals span one direction
+    (chains and single contacts)."""
     n = problem.disc_dof.shape[0]
     ci, cj = problem.contact_i[active], problem.contact_j[active]
     K = 0 if problem.direction_force_target is None else problem.direction_force_target.shape[0]
@@ -87,8 +93,10 @@ def active_structure(problem, active: np.ndarray) -> dict:
         np.add.at(per_dir, (ci, k), 1)
         np.add.at(per_dir, (cj, k), 1)
     total = np.bincount(np.concatenate([ci, cj]), minlength=n)
-    free = problem.disc_dof >= 0
-    movable = free.any(axis=1)
+    # a particle without any free component is a wall particle, unless the problem pins its gauge on it (then
+    # every particle has its d components: the pins only fix the rigid motions)
+    movable = (problem.disc_dof >= 0).any(axis=1) | (problem.n_gauge > 0)
+    free = np.repeat(movable[:, None], problem.disc_dof.shape[1], axis=1)
     nrm = problem.normal[active]
     d = nrm.shape[1]
     M = np.zeros((n, d, d))
@@ -113,7 +121,8 @@ def isostaticity(problem, active: np.ndarray, self_stress_free: bool | None = No
     chain = line & (total == 2)
     single = line & (total == 1)
     rattlers = movable & (total == 0)
-    ndof = int((problem.disc_dof[loaded] >= 0).sum()) + problem.n_strain
+    # d components per loaded particle, the strain, less the rigid motions the gauge pins remove
+    ndof = problem.disc_dof.shape[1] * int(loaded.sum()) + problem.n_strain - problem.n_gauge
     n_active = int(active.sum())
     mechanisms = int(st["mechanisms"].sum())
     balance = n_active - (ndof - mechanisms)

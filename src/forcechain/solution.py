@@ -28,6 +28,16 @@ class Solution:
     solve_seconds : wall time; iterations : solver iterations (steps for viscous).
     solver_version : e.g. "highspy 1.16.0".
     trajectory : optional record (dict of arrays) of an iterative method.
+    exact : True when the forces come from an exact solve (on the active set, or the least-norm point of the
+        optimal face), False when they are a method's own iterate certified as it is (within ``tol`` of the
+        exact answer, not at rounding), or not certified.
+    forces_unique : True, False, or None (not decided; ``uniqueness`` says why).
+    n_self_stresses : |C| − rank G_C on the active set C (the dimension of the forces' freedom on it), None
+        when not counted.
+    strain_unique : whether ``strain`` is the same at every optimum (None: not decided).
+    strain_range : (3, 2) [min, max] of each component of ``strain`` over the optimal face (equal bounds where
+        unique), None when not computed.
+    uniqueness : how the four were decided, or why not (docs/theory.md, "When the answer is not unique").
     """
 
     problem: object
@@ -42,6 +52,12 @@ class Solution:
     iterations: int
     solver_version: str
     trajectory: dict | None = field(default=None)
+    exact: bool = False
+    forces_unique: bool | None = None
+    n_self_stresses: int | None = None
+    strain_unique: bool | None = None
+    strain_range: np.ndarray | None = None
+    uniqueness: str = "not decided"
 
     @property
     def success(self) -> bool:
@@ -168,4 +184,64 @@ class Solution:
             "method": self.method, "status": self.status, "message": self.message,
             "success": self.success, "solve_seconds": self.solve_seconds,
             "iterations": self.iterations, "solver_version": self.solver_version,
+            "exact": bool(self.exact), "forces_unique": self.forces_unique, "n_self_stresses": self.n_self_stresses,
+            "strain_unique": self.strain_unique,
+            "strain_range": None if self.strain_range is None else np.asarray(self.strain_range).tolist(),
+            "uniqueness": self.uniqueness,
         }
+
+
+def strain_names(dimension: int) -> tuple:
+    """The names of the strain's components in Voigt order (those of ``Solution.strain``)."""
+    return ("ε11", "ε22", "ε12") if dimension == 2 else ("ε11", "ε22", "ε33", "ε23", "ε13", "ε12")
+
+
+def strain_gradient(problem) -> np.ndarray | None:
+    """(m, n_v): column j is the gradient of ``Solution.strain[j]`` with respect to U (the strain is linear in
+    U; n_v = d(d+1)/2 components in Voigt order): a unit vector on ε_j where the strain is a degree of freedom,
+    else eq. 7's combination of the rows of G (``λ_k`` is the mean of ``δu_l / a`` over C_k). None for a
+    network without direction labels and no strain degree of freedom (it has no strain of eq. 7)."""
+    m, ns = problem.n_dof, problem.n_strain
+    if ns:
+        out = np.zeros((m, ns))
+        out[m - ns:] = np.eye(ns)
+        return out
+    wts = _eq7_weights(problem)
+    return None if wts is None else np.asarray(problem.G.T @ wts)
+
+
+def strain_gradient_by_disc(problem) -> np.ndarray | None:
+    """(n_v, n, d): the gradient of eq. 7's strain on every particle's d displacement components, the pinned
+    ones included (zero where the strain is a degree of freedom: its gradient lies on ε alone); None where
+    :func:`strain_gradient` is."""
+    n, d = problem.disc_dof.shape
+    nv = d * (d + 1) // 2
+    out = np.zeros((nv, n, d))
+    if problem.n_strain:
+        return out
+    wts = _eq7_weights(problem)
+    if wts is None:
+        return None
+    nrm = problem.normal
+    for j in range(nv):
+        for c in range(d):
+            out[j, :, c] = (np.bincount(problem.contact_i, weights=wts[:, j] * nrm[:, c], minlength=n)
+                            - np.bincount(problem.contact_j, weights=wts[:, j] * nrm[:, c], minlength=n))
+    return out
+
+
+def _eq7_weights(problem) -> np.ndarray | None:
+    """(N, n_v): ``strain_j = Σ_l weights[l, j] δu_l`` under eq. 7 (2-D: :func:`~forcechain.mechanics.
+    strain_from_lambdas`; 3-D: λ_k = n_k·ε·n_k solved for ε, as :attr:`Solution.strain`); None without
+    direction labels."""
+    if problem.direction_force_target is None:
+        return None
+    K = problem.direction_force_target.shape[0]
+    k = problem.contact_dir.astype(np.int64) - 1
+    per = 1.0 / (problem.sample.spacing * np.bincount(k, minlength=K))
+    if problem.dimension == 2:
+        M = np.column_stack([strain_from_lambdas(e) for e in np.eye(3)])  # strain = M λ
+    else:
+        dirs = problem.sample.directions
+        M = np.linalg.inv(strain_coefficients(dirs, np.ones(dirs.shape[0])))
+    return (M[:, k] * per[k]).T

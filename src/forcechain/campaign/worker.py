@@ -30,6 +30,8 @@ ROW_COLUMNS = (
     "n_discs", "n_contacts", "n_active", "active_fraction", "af1", "af2", "af3",
     "eps11", "eps22", "eps12", "lambda1", "lambda2", "lambda3", "F1", "F2", "F3", "work",
     "cert_ok", "cert_worst", "dof_balance", "self_stress_free", "n_rattlers", "n_chain_discs",
+    "exact", "forces_unique", "n_self_stresses", "strain_unique",
+    "eps11_min", "eps11_max", "eps22_min", "eps22_max", "eps12_min", "eps12_max",
     "method", "solver_version", "iterations", "solve_seconds", "seconds", "host", "forcechain_version",
     "warnings", "path",
     # 3-D samples and packings (NaN where they do not apply: the 2-D lattice's rows are the columns above)
@@ -37,6 +39,7 @@ ROW_COLUMNS = (
     "lambda4", "lambda5", "lambda6", "F4", "F5", "F6", "coordination", "packing_file",
     # elastic contacts (docs/theory.md, "Elastic contacts"): κ (inf: rigid) and the mean overlap in units of α a
     "stiffness", "mean_overlap",
+    "eps33_min", "eps33_max", "eps23_min", "eps23_max", "eps13_min", "eps13_max",
 )
 #: Columns that legitimately differ between two runs of the same task.
 RUN_DEPENDENT_COLUMNS = ("solve_seconds", "seconds", "host", "forcechain_version", "solver_version")
@@ -84,6 +87,10 @@ def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -
         "cert_ok": bool(cert.ok), "cert_worst": float(cert.worst), "dof_balance": int(iso.dof_balance),
         "self_stress_free": iso.self_stress_free, "n_rattlers": int(iso.n_rattlers),
         "n_chain_discs": int(iso.n_chain_discs),
+        # docs/theory.md, "When the answer is not unique": None where not decided or not computed
+        "exact": bool(sol.exact), "forces_unique": sol.forces_unique, "n_self_stresses": sol.n_self_stresses,
+        "strain_unique": sol.strain_unique,
+        **_strain_range(sol),
         "method": sol.method, "solver_version": sol.solver_version, "iterations": int(sol.iterations),
         "solve_seconds": float(sol.solve_seconds), "seconds": float(seconds), "host": host,
         "forcechain_version": __version__, "warnings": warning_text,
@@ -92,12 +99,24 @@ def summary_row(task: Task, sol, seconds: float, host: str, warning_text: str) -
     return row
 
 
+def _strain_range(sol) -> dict:
+    """``eps11_min``, ``eps11_max`` …: each strain component's range over the optimal face, in the order of
+    ``eps11 …`` (None where not computed; docs/theory.md, "When the answer is not unique")."""
+    names = _strain_columns(sol.strain.shape[0])
+    rng = sol.strain_range
+    return {f"{c}_{end}": (None if rng is None else float(rng[i][e]))
+            for i, c in enumerate(names) for e, end in enumerate(("min", "max"))}
+
+
+def _strain_columns(nv: int) -> tuple:
+    return ("eps11", "eps22", "eps12") if nv == 3 else ("eps11", "eps22", "eps33", "eps23", "eps13", "eps12")
+
+
 def _per_direction(sol) -> dict:
     """The strain and the per-direction columns: ``eps11 …`` in Voigt order; ``af1 …``, ``lambda1 …``, ``F1 …``
     per lattice direction (none for a packing without labels)."""
     eps = sol.strain
-    names = ("eps11", "eps22", "eps12") if eps.shape[0] == 3 else ("eps11", "eps22", "eps33", "eps23", "eps13",
-                                                                      "eps12")
+    names = _strain_columns(eps.shape[0])
     out = {k: float(v) for k, v in zip(names, eps)}
     for prefix, vals in (("af", sol.active_fraction_by_direction), ("lambda", sol.lambdas),
                          ("F", sol.direction_force)):

@@ -21,10 +21,12 @@ Three exact routes, one answer (:class:`ExactSolver`):
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..linalg import resolve_backend
 from ..settings import ExactSettings, PardisoSettings
-from .bordered import exact_bordered_ldl, exact_superlu
+from .bordered import bordered_factor, bordered_matrix, exact_bordered_ldl, exact_superlu, strain_weights
 from .gram import exact_gram
 from .lines import complete_lines
 from .update import BorderedBase
@@ -106,6 +108,11 @@ class ExactSolver:
         self.reuse = reuse and self.backend == "pardiso"
         self._base = None
         self.updates = 0  # solves done through the kept factor
+        #: whether the last solve's route proved its set free of self-stress (the bordered LDLᵀ's inertia, its
+        #: updates', the contact-space Cholesky); SuperLU's LU of a singular bordered matrix can still return an
+        #: answer that closes the set and balances the load (a periodic 16×18 cell of two-valued δ: a set of 359
+        #: contacts with a self-stress, its forces 0.094 f_s from another point of the same optimal face)
+        self.proved = False
 
     def __enter__(self):
         return self
@@ -121,6 +128,42 @@ class ExactSolver:
             return np.zeros(0, dtype=np.int64)
         return self._base.independent(candidates)
 
+    def bordered_solve(self, idx, *, fresh: bool = True):
+        """``(solve, w, free, how)`` for the bordered matrix ``[[I, G_Cᵀ W], [W G_C, 0]]`` of the set ``idx``
+        (sorted): ``solve(rhs)`` for rhs (m + k, r), its column weights w, ``free()`` to call when done.
+
+        Through the kept factor when it is that of ``idx`` or of a nearby set (the Schur complement of the
+        changes, :meth:`~.update.BorderedBase.solver`); else, with ``fresh``, a factorisation of its own (the
+        bordered LDLᵀ with PARDISO; SuperLU's LU without, up to ``settings.bordered_max_contacts`` contacts).
+        None when there is no such solve (the bordered matrix is singular: a self-stress)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        base = self._base
+        if base is not None:
+            if np.array_equal(base.idx, idx):
+                return base.fac.solve, base.w, (lambda: None), "the kept bordered LDLᵀ"
+            got = base.solver(idx)
+            if got is not None:
+                return got[0], base.w, (lambda: None), "the kept bordered LDLᵀ and the Schur complement of the changes"
+        if not fresh or idx.size == 0 or idx.size > self.problem.n_dof:
+            return None
+        if self.backend == "pardiso":
+            got = bordered_factor(self.problem, idx, disc_order=self.disc_order, settings=self.settings,
+                                  pardiso=self.pardiso)
+            if got is None:
+                return None
+            fac, _, _, w = got
+            return fac.solve, w, fac.free, "a bordered LDLᵀ of its own"
+        if idx.size > self.settings.bordered_max_contacts:
+            return None
+        Gc = self.problem.G[idx].tocsr()
+        w = strain_weights(Gc, self.problem.n_strain)
+        try:
+            lu = spla.splu(bordered_matrix((Gc @ sp.diags(w)).tocsr()).tocsc(),
+                           permc_spec=self.settings.superlu_ordering(bool(self.problem.n_strain)))
+        except RuntimeError:
+            return None
+        return lu.solve, w, (lambda: None), "a bordered LU of its own (SuperLU)"
+
     def close(self):
         if self._base is not None:
             self._base.free()
@@ -134,6 +177,7 @@ class ExactSolver:
         active = np.asarray(active, dtype=bool)
         idx = np.nonzero(active)[0]
         U0 = np.asarray(U0, dtype=np.float64)
+        self.proved = False
         if idx.size == 0:
             return None, U0, "empty active set"
         name = self.backend
@@ -144,6 +188,7 @@ class ExactSolver:
             out = self._base.solve(idx, U0)
             if out is not None:
                 self.updates += 1
+                self.proved = True
                 return out
         out = None
         # the complete lattice lines of the set, once for every route that picks J (lines.pick_rows)
@@ -163,6 +208,7 @@ class ExactSolver:
         if out is None:
             out = exact_gram(problem, idx, U0, name, lines=lines, settings=st, pardiso=self.pardiso)
         if out is not None:
+            self.proved = out[0] is not None
             return out
         if name == "pardiso" and idx.size > st.bordered_metis_max_contacts:
             # SuperLU's LU of the bordered matrix in the METIS order takes minutes at 10⁶ discs, and the mending
