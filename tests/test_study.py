@@ -68,6 +68,11 @@ def test_tiny_study_end_to_end(tmp_path):
     assert "| N*/N (active contacts) |" in report and "0.393 ± 0.003" in report
     rows = saved["samples"]
     assert len(rows) == 8
+    for key in ("d2", "d3"):
+        r = saved["results"][key]
+        assert sum(r["forces_unique_samples"].values()) == r["n_samples"] == 4
+        assert r["forces_unique_samples"]["true"] == sum(x["forces_unique"] is True for x in rows
+                                                         if x["dimension"] == int(key[1]))
     # each sample's quantities against its own solution file
     from forcechain.io import load_solution
     from forcechain.studies.fcc import run_campaigns

@@ -37,9 +37,9 @@ ROW_COLUMNS = (
     # 3-D samples and packings (NaN where they do not apply: the 2-D lattice's rows are the columns above)
     "dimension", "nz", "s33", "s23", "s13", "eps33", "eps23", "eps13", "af4", "af5", "af6",
     "lambda4", "lambda5", "lambda6", "F4", "F5", "F6", "coordination", "packing_file",
+    "eps33_min", "eps33_max", "eps23_min", "eps23_max", "eps13_min", "eps13_max",
     # elastic contacts (docs/theory.md, "Elastic contacts"): κ (inf: rigid) and the mean overlap in units of α a
     "stiffness", "mean_overlap",
-    "eps33_min", "eps33_max", "eps23_min", "eps23_max", "eps13_min", "eps13_max",
 )
 #: Columns that legitimately differ between two runs of the same task.
 RUN_DEPENDENT_COLUMNS = ("solve_seconds", "seconds", "host", "forcechain_version", "solver_version")

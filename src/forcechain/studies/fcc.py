@@ -204,9 +204,16 @@ def sample_table(frames: dict, progress: bool = True):
         dim = 3 if name.startswith("fcc") else 2
         rows.append({"campaign": name, "dimension": dim, "n": int(r["n_discs"]), "L": int(r["n_discs"]) ** (1.0 / dim),
                      "sample": int(r["sample"]), "solve_seconds": float(r["solve_seconds"]),
-                     "method": r["method"], **q})
+                     "method": r["method"], "forces_unique": _flag(r.get("forces_unique")), **q})
         forces.append(f)
     return pd.DataFrame(rows), forces
+
+
+def _flag(v):
+    """A summary row's true / false / undecided (None, NaN: not decided, or a store from before the column)."""
+    if v is None or (isinstance(v, float) and np.isnan(v)):
+        return None
+    return bool(v)
 
 
 # --------------------------------------------------------------------------- analysis
@@ -278,6 +285,9 @@ def analyse(table, forces) -> dict:
         res["isostatic_samples"] = int(np.count_nonzero(bal == 0))
         res["dof_balance_range"] = [int(bal.min()), int(bal.max())]
         res["n_samples"] = int(len(t))
+        fu = t["forces_unique"].tolist()
+        res["forces_unique_samples"] = {"true": sum(v is True for v in fu), "false": sum(v is False for v in fu),
+                                        "undecided": sum(v is None for v in fu)}
         res["solve_seconds_median"] = {f"{L:.6g}": float(np.median(t[t["L"] == L]["solve_seconds"]))
                                        for L in sorted(set(sizes))}
         out[f"d{dim}"] = res
@@ -340,7 +350,9 @@ def report_lines(study: dict) -> list[str]:
                   f"; the others have 1 to {worst} floppy modes the load does not excite (dof balance −1 to −{worst}: "
                   "the displacements are not unique there)")
         L += ["", f"Active networks without a further mechanism (dof balance 0) in {r['isostatic_samples']} of "
-              f"{r['n_samples']} samples{others}. Median solve seconds per size: "
+              f"{r['n_samples']} samples{others}. Forces proved unique (`forces_unique`) in "
+              f"{r['forces_unique_samples']['true']} samples, not unique in {r['forces_unique_samples']['false']}, "
+              f"undecided in {r['forces_unique_samples']['undecided']}. Median solve seconds per size: "
               + ", ".join(f"L = {float(k):.3g}: {v:.3g} s" for k, v in r["solve_seconds_median"].items()) + ".", ""]
         p = r["tail"]["pooled"]
         if "error" in p:

@@ -101,7 +101,7 @@ class BorderedBase:
             # diagonal ran from 2.5e-7 to 4.5e7, and on S itself an eigenvalue of 1.4e-15 of the largest read as
             # singular where the scaled S had (77, 3) with its smallest |eigenvalue| 1.5e-8
             dg = np.abs(np.diag(S))
-            if not np.all(dg > 0.0):
+            if not (np.all(dg > 0.0) and np.all(np.isfinite(S))):  # a non-finite S: the kept factor cannot say
                 return None
             ev = np.linalg.eigvalsh(0.5 * (S + S.T) / np.sqrt(np.outer(dg, dg)))
             scale = max(float(np.abs(ev).max()), 1e-300)
