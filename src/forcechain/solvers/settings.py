@@ -26,7 +26,7 @@ from ..errors import InputError
 XI_LAWS = {"1/h": 1.0, "1/h^1.5": 1.5, "1/h^2": 2.0}
 
 __all__ = ["XI_LAWS", "check_backend", "PardisoSettings", "ExactSettings", "RepairSettings", "IPMSettings",
-           "SweepSettings", "HighsSettings", "ViscousSettings", "with_options"]
+           "SweepSettings", "HighsSettings", "ViscousSettings", "PathSettings", "with_options"]
 
 
 def check_backend(backend, allowed=("auto", "pardiso", "superlu"), what: str = "") -> None:
@@ -270,6 +270,59 @@ class SweepSettings:
     def __post_init__(self):
         _number("warm_mu", self.warm_mu, 0.0, 0.1, open_low=True)
         _number("warm_max_change", self.warm_max_change, 0.0, 0.1)
+
+
+@dataclass(frozen=True)
+class PathSettings:
+    """A quasi-static load path (:func:`forcechain.load_path`, :mod:`forcechain.solvers.path`)."""
+
+    #: A force within this fraction of f_s of zero is zero: contacts that reach zero together (a straight chain's
+    #: equal forces, 1e-15 f_s apart) leave in one event, and a closed contact without force leaves the set.
+    tie_rtol: float = 1e-11
+    #: The set carries the load change when its least-squares residual is below this (relative, as the
+    #: certificate's; the solves leave 1e-16–1e-13); above, the residual is a mechanism the displacements follow ...
+    carried_rtol: float = 1e-11
+    #: ... and the forces of a set are accepted up to this residual (the certificate asks 1e-8).
+    residual_max: float = 1e-9
+    #: A gap below this fraction of the mean gap is closed: a contact it blocks is a degenerate (zero-length) pivot.
+    gap_rtol: float = 1e-12
+    #: The displacements are closed again on the set (one solve) when a contact of it is open or overlaps by more
+    #: than this fraction of the mean gap.
+    closure_rtol: float = 1e-12
+    #: The answers through the Schur complement are refined on the set's own bordered system above this relative
+    #: residual (its equilibrium per the load's largest entry, its closure per the largest approach); the Schur
+    #: answers leave 1e-13–2e-12.
+    refine_rtol: float = 1e-10
+    #: The set is factorised afresh once its border would hold more than this many contacts ...
+    max_border: int = 256
+    #: ... or the kept solved columns more than this (each n + N* floats).
+    max_columns: int = 384
+    #: After this many pivots at one t the choices follow Bland's rule (lowest index), which cannot cycle ...
+    bland_after: int = 200
+    #: ... and after this many the path gives up (a one-line SolverError naming t).
+    max_event_pivots: int = 20_000
+    #: Closed contacts without force leave the working set at the end of each event (True), or stay in it as
+    #: degenerate members of zero force that leave by an opening pivot once their force would turn negative (False).
+    drop_forceless: bool = False
+    #: Closed contacts without force are pushed open along the set's mechanisms after each event (one solve), so
+    #: that they do not block the next event's mechanism as zero-length pivots.
+    center: bool = True
+    #: Keep every interval's forces and displacements (memory: intervals × (2 N* + m) floats); False keeps the
+    #: events, counts and strains only (the states at the requested t still come back).
+    keep_states: bool = True
+
+    def __post_init__(self):
+        for name, ex in (("tie_rtol", 1e-11), ("carried_rtol", 1e-11), ("residual_max", 1e-9), ("gap_rtol", 1e-12), ("closure_rtol", 1e-12),
+                         ("refine_rtol", 1e-10)):
+            _number(name, getattr(self, name), 0.0, ex, open_low=True, high=1.0)
+        for name, ex in (("max_border", 256), ("max_columns", 384), ("bland_after", 200), ("max_event_pivots", 20_000)):
+            _integer(name, getattr(self, name), 1, ex)
+        if self.max_columns < self.max_border:
+            raise InputError(f"max_columns = {self.max_columns} must be ≥ max_border = {self.max_border}, e.g. "
+                             f"{2 * self.max_border}")
+        for name in ("center", "keep_states", "drop_forceless"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"{name} = {getattr(self, name)!r} must be True or False")
 
 
 @dataclass(frozen=True)

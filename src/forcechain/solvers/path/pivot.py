@@ -1,0 +1,107 @@
+"""The pivots at one t of a load path: from the set optimal just before t to the set optimal just after.
+
+At a breakpoint t the optimum of P1 is a face: every U with ``G_C U = h0_C`` on the contacts C that carry force
+at t, and ``G U ≤ h0``. The state of the next interval maximises dF·U over that face (dF = F(1) − F(0), the
+direction of the load change), and its forces f(t) + (t' − t) df solve ``G_Cᵀ df = dF`` with df ≥ 0 on the
+contacts of zero force. :func:`settle` reaches it by the pivots of a primal simplex on that face (docs/theory.md,
+"Load paths"):
+
+* the set does not carry dF: the least-squares residual of ``G_Cᵀ df = dF`` is a mechanism v of C with
+  dF·v > 0; U moves along it until the first open contact closes (ratio test on the gaps, h_j / (G v)_j), which
+  joins the set (a closing pivot; zero-length when that contact was closed already: degenerate);
+* the set carries dF, but a contact of zero force has df < 0: it leaves (an opening pivot);
+* otherwise closed contacts without force leave (f = df = 0 on the next interval) and the set is optimal.
+
+Ties (several forces zero at t, several gaps closing at one step) are taken one contact at a time, the largest
+first; after ``PathSettings.bland_after`` pivots at one t the lowest index is taken instead (Bland's rule, which
+cannot cycle).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import SolverError
+
+__all__ = ["Settled", "settle", "carried_residual"]
+
+
+@dataclass
+class Settled:
+    """What :func:`settle` did at one t, and the state it left (mutable, the driver's working record)."""
+
+    force: np.ndarray      # (N,) forces at t on the set
+    rate: np.ndarray       # (N,) df on the set
+    pivots: int = 0
+    degenerate: int = 0
+    tie: bool = False
+    bland: bool = False
+
+
+def carried_residual(problem, Gt, force, F, scale) -> float:
+    """max |Gᵀ f − F| / scale (the certificate's equilibrium measure, scale per equation)."""
+    return float(np.max(np.abs(Gt @ force - F) / scale, initial=0.0))
+
+
+def settle(system, problem, active, U, t, F0, dF, scale, settings, report=None) -> Settled:
+    """Pivot the set ``active`` (N,) bool, modified in place, and ``U`` (m,), modified in place, at ``t`` until the
+    set is optimal for the loads just after t. ``F0``, ``dF``: the load at t = 0 and its change; ``scale``: the
+    equilibrium scale per equation (the larger of the two ends'). Returns the forces at t and their rates."""
+    st = settings
+    G, h0 = problem.G, problem.h0
+    Gt = system.Gt
+    fs = float(np.max(scale[:problem.n_dof - problem.n_strain], initial=0.0)) or float(np.max(scale))
+    hs = problem.gap_scale
+    ftol = st.tie_rtol * fs
+    Ft = F0 + t * dF
+    pivots = degenerate = 0
+    tie = bland = False
+    while True:
+        if pivots > st.max_event_pivots:
+            raise SolverError(f"the load path did not settle at t = {t:.17g} after {pivots} pivots "
+                              f"({degenerate} of zero length): raise PathSettings.max_event_pivots or report the sample")
+        bland = bland or pivots >= st.bland_after
+        v, Gv = system.mechanism(active, U)
+        # v = W² (dF − G_Cᵀ df): the least-squares residual of the load change, measured as the certificate does
+        if np.max(np.abs(v / system.w ** 2) / scale) > st.carried_rtol:
+            # a mechanism of the set takes the load change: follow it until an open contact closes
+            gap = h0 - G @ U
+            gmax = float(np.max(np.abs(Gv)))
+            cand = np.nonzero(~active & (Gv > 1e-12 * gmax))[0]
+            if cand.size == 0:
+                raise SolverError(f"no contact stops the mechanism at t = {t:.17g}: the load just after t is not "
+                                  "carried (it leaves the cone of eq. 11), or a solve lost its accuracy")
+            s = np.maximum(gap[cand], 0.0) / Gv[cand]
+            smin = float(s.min())
+            close = cand[s <= smin + st.gap_rtol * hs / gmax]
+            tie = tie or close.size > 1
+            j = int(close.min()) if bland else int(close[np.argmax(Gv[close])])
+            if smin * gmax <= st.gap_rtol * hs:
+                degenerate += 1
+            U += smin * v
+            active[j] = True
+            pivots += 1
+            if report:
+                report(pivots, degenerate)
+            continue
+        f = system.forces(active, U)
+        ft = f[:, 0] + t * f[:, 1]
+        df = f[:, 1]
+        res = max(carried_residual(problem, Gt, ft, Ft, scale), carried_residual(problem, Gt, df, dF, scale))
+        if res > st.residual_max:
+            raise SolverError(f"the load path's set of {int(active.sum())} contacts does not carry the load at "
+                              f"t = {t:.17g} (residual {res:.2g}): a solve lost its accuracy")
+        zero = active & (ft <= ftol)
+        leaving = np.nonzero(zero & (df < -ftol))[0]
+        if leaving.size:
+            tie = tie or leaving.size > 1
+            lv = int(leaving.min()) if bland else int(leaving[np.argmin(df[leaving])])
+            active[lv] = False
+            pivots += 1
+            if report:
+                report(pivots, degenerate)
+            continue
+        if st.drop_forceless:
+            active &= ~(zero & (df <= ftol))
+        return Settled(np.where(active, ft, 0.0), np.where(active, df, 0.0), pivots, degenerate, tie, bland)
