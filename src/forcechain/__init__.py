@@ -19,8 +19,9 @@ from .mechanics import (check_sustainable, direction_forces_from_stress, strain_
 from .problem import Problem, assemble
 from .solution import Solution
 from .solvers import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
-                      ViscousSettings, available_methods, solve)
+                      PathSettings, ViscousSettings, available_methods, solve)
 from .solvers.sweep import biaxial_stresses, solve_load_sweep
+from .solvers.path import LoadPath, PathEvent, PathInterval, load_path
 
 
 def equilibrium(sample, bc="periodic", stress=(1.0, 1.0, 0.0), method="auto", **options):
@@ -33,10 +34,11 @@ __all__ = [
     "Packing", "make_packing", "read_packing", "write_packing",
     "Periodic", "RigidWalls", "PressureBoundary", "boundary_from_name",
     "Problem", "assemble", "solve", "equilibrium", "available_methods", "Solution", "solve_load_sweep", "biaxial_stresses",
+    "load_path", "LoadPath", "PathEvent", "PathInterval",
     "Certificate", "certify", "check_sustainable", "direction_forces_from_stress",
     "stress_from_direction_forces", "strain_from_lambdas",
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
     "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "PardisoSettings",
-    "SweepSettings",
+    "SweepSettings", "PathSettings",
 ]

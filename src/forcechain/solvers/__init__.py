@@ -28,11 +28,11 @@ from functools import partial
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
 from .highs import solve_highs
-from .settings import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
+from .settings import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, PathSettings, RepairSettings, SweepSettings,
                        ViscousSettings)
 
 __all__ = ["solve", "available_methods", "METHODS", "IPMSettings", "HighsSettings", "ViscousSettings",
-           "ExactSettings", "RepairSettings", "PardisoSettings", "SweepSettings"]
+           "ExactSettings", "RepairSettings", "PardisoSettings", "SweepSettings", "PathSettings"]
 
 
 def _ipm(problem, **kw):

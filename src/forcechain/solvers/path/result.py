@@ -5,10 +5,11 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from ...certificate import Certificate, certify
 from ...errors import InputError
-from ...mechanics import direction_forces_from_stress, strain_from_lambdas
+from ...mechanics import strain_coefficients, strain_from_lambdas
 from ...solution import ACTIVE_RTOL, Solution
 
 __all__ = ["LoadPath", "PathEvent", "PathInterval", "problem_at", "strain_operator", "lambdas_of"]
@@ -16,39 +17,57 @@ __all__ = ["LoadPath", "PathEvent", "PathInterval", "problem_at", "strain_operat
 
 def problem_at(start, end, t: float):
     """The Problem of the load σ(t) = (1 − t)σ_start + tσ_end: G and h0 do not depend on the load, and F is linear in
-    σ for every boundary condition (the strain entries' A σ, the perimeter loads' b_k ∝ F_k of eq. 5), so F(t) is
-    interpolated rather than assembled again (equal to ``assemble(sample, bc, σ(t))`` to rounding)."""
+    σ for every boundary condition (the strain entries' V σ, the perimeter loads' b_k ∝ F_k of eq. 5), as are the
+    direction forces F_k, so both are interpolated rather than assembled again (equal to
+    ``assemble(sample, bc, σ(t))`` to rounding)."""
     t = float(t)
     stress = (1.0 - t) * start.stress + t * end.stress
     F = (1.0 - t) * start.F + t * end.F
-    Fk = direction_forces_from_stress(stress, start.sample.spacing)
-    for arr in (stress, F, Fk):
+    arrays = [stress, F]
+    Fk = None
+    if start.direction_force_target is not None:
+        Fk = (1.0 - t) * start.direction_force_target + t * end.direction_force_target
+        arrays.append(Fk)
+    for arr in arrays:
         arr.setflags(write=False)
     return dataclasses.replace(start, stress=stress, F=F, direction_force_target=Fk)
 
 
+def _lambda_operator(problem):
+    """(K, m) the linear map U → λ_k (the mean of δu_l/a over the contacts of direction k), or None unlabelled."""
+    if problem.direction_force_target is None:
+        return None
+    K = problem.direction_force_target.shape[0]
+    k = problem.contact_dir.astype(np.int64) - 1
+    counts = np.bincount(k, minlength=K).astype(np.float64)
+    rows = sp.csr_matrix((1.0 / (counts[k] * problem.sample.spacing), (k, np.arange(k.size))),
+                         shape=(K, problem.n_contacts))
+    return (rows @ problem.G).toarray()
+
+
 def lambdas_of(problem, U) -> np.ndarray:
-    """(λ1, λ2, λ3): the mean of δu_l/a over the contacts of each direction (as :attr:`Solution.lambdas`)."""
-    du = (problem.G @ U) / problem.sample.spacing
-    k = problem.contact_dir - 1
-    return np.bincount(k, weights=du, minlength=3) / np.bincount(k, minlength=3)
+    """(λ_1 … λ_K) as :attr:`Solution.lambdas` (an empty array for a network without direction labels)."""
+    Lam = _lambda_operator(problem)
+    return np.zeros(0) if Lam is None else Lam @ U
 
 
 def strain_operator(problem) -> np.ndarray:
-    """(3, m) the linear map U → strain of :attr:`Solution.strain`: the last n_strain entries of U where the strain
-    is a degree of freedom, else eq. 7 of the mean approaches λ_k."""
+    """(n_voigt, m) the linear map U → strain of :attr:`Solution.strain`: the last n_strain entries of U where the
+    strain is a degree of freedom, else eq. 7 (its FCC form in 3-D) of the mean approaches λ_k."""
     m = problem.n_dof
     if problem.n_strain:
         L = np.zeros((problem.n_strain, m))
         L[:, m - problem.n_strain:] = np.eye(problem.n_strain)
         return L
-    k = problem.contact_dir - 1
-    counts = np.bincount(k, minlength=3).astype(np.float64)
-    Lam = np.zeros((3, m))
-    for d in range(3):
-        rows = k == d
-        Lam[d] = np.asarray(problem.G[rows].sum(axis=0)).ravel() / (counts[d] * problem.sample.spacing)
-    E = np.array([strain_from_lambdas(e) for e in np.eye(3)]).T  # strain = E λ
+    Lam = _lambda_operator(problem)
+    if Lam is None:
+        raise InputError("a load path of a packing without lattice directions needs a boundary condition with the "
+                         "strain as a degree of freedom: use bc='periodic' or bc='pressure'")
+    if problem.dimension == 2:
+        E = np.array([strain_from_lambdas(e) for e in np.eye(3)]).T  # strain = E λ
+    else:
+        dirs = problem.sample.directions
+        E = np.linalg.inv(strain_coefficients(dirs, np.ones(dirs.shape[0])))
     return E @ Lam
 
 
@@ -155,13 +174,13 @@ class LoadPath:
 
     @property
     def strains(self) -> np.ndarray:
-        """(K + 1, 3) the strain of each interval."""
+        """(K + 1, n_voigt) the strain of each interval."""
         return np.array([iv.strain for iv in self.intervals])
 
     @property
     def strain_jumps(self) -> np.ndarray:
         """(K, 3) the strain jump at each breakpoint."""
-        return np.array([e.strain_jump for e in self.events]).reshape(-1, 3)
+        return np.array([e.strain_jump for e in self.events]).reshape(len(self.events), self.start.stress.size)
 
     def problem_at(self, t: float):
         """The Problem of the load σ(t) (:func:`problem_at`)."""
@@ -230,7 +249,7 @@ def state_solution(problem, iv: PathInterval, t: float, tol: float, version: str
     force[iv.active] = iv.force_start + (t - iv.t_start) * iv.force_rate
     # active as in every Solution: force above ACTIVE_RTOL · f_s (a contact about to open, closer to zero, is not)
     active = force > ACTIVE_RTOL * problem.force_scale
-    cert = certify(problem, force, iv.U, active, tol)
+    cert = certify(problem, force, iv.U, active, tol, self_stress_free=True)
     status = "optimal" if cert.ok else "failed"
     msg = (f"load path: interval [{iv.t_start:.6g}, {iv.t_end:.6g}] at t = {t:.6g}; "
            + ("certified" if cert.ok else f"certificate fails (worst residual {cert.worst:.3g})"))

@@ -100,7 +100,6 @@ def load_path(sample, bc, stress_start, stress_end, *, method: str = "auto", at=
         system.free()
         if bar is not None:
             bar.close()
-    print("basis", tracer.basis_sizes[::10])
     stats = {"pivots": tracer.pivots, **system.stats, "closures": tracer.closures, "centrings": tracer.centrings}
     return LoadPath(pa, pb, tuple(tracer.events), tuple(tracer.intervals), tracer.initial, cold, tracer.states,
                     time.perf_counter() - t_begin, stats, tol)
@@ -224,7 +223,7 @@ class _Tracer:
         tm = 0.5 * (t0 + t1)
         pm = problem_at(pa, self.pb, tm)
         fm = force + (tm - t0) * rate
-        cert = certify(pm, fm, U, active, self.tol)
+        cert = certify(pm, fm, U, active, self.tol, self_stress_free=True)
         idx = np.nonzero(active)[0]
         keep = self.st.keep_states or any(t0 <= t <= t1 for t in self.ts)
         iv = PathInterval(t0, t1, int(idx.size), self.strain(U), lambdas_of(pa, U), self._unique(basis, active, U), cert,
