@@ -297,8 +297,15 @@ class PathSettings:
     #: The set carries the load change when its least-squares residual is below this (relative, as the
     #: certificate's; the solves leave 1e-16–1e-13); above, the residual is a mechanism the displacements follow ...
     carried_rtol: float = 1e-11
+    #: ... if it is a motion: closed on the set, |G_C v| below this fraction of max |G v| (the residuals the Schur
+    #: complement of a border of 200 contacts leaves at 1e-11 are not: their |G_C v| / max |G v| is 1e-2) ...
+    mechanism_rtol: float = 1e-6
     #: ... and the forces of a set are accepted up to this residual (the certificate asks 1e-8).
     residual_max: float = 1e-9
+    #: A contact blocks a mechanism v when its approach G_j v exceeds this fraction of max |G v|: the closure of v
+    #: on the set is good to ``refine_rtol``, so a contact dependent on the set (the second complete wrapping line
+    #: of a direction, a self-stress) can show G_j v ≈ line length × 1e-10 and must not be taken.
+    pivot_rtol: float = 1e-8
     #: A gap below this fraction of the mean gap is closed: a contact it blocks is a degenerate (zero-length) pivot.
     gap_rtol: float = 1e-12
     #: The displacements are closed again on the set (one solve) when a contact of it is open or overlaps by more
@@ -328,7 +335,7 @@ class PathSettings:
 
     def __post_init__(self):
         for name, ex in (("tie_rtol", 1e-11), ("carried_rtol", 1e-11), ("residual_max", 1e-9), ("gap_rtol", 1e-12), ("closure_rtol", 1e-12),
-                         ("refine_rtol", 1e-10)):
+                         ("refine_rtol", 1e-10), ("pivot_rtol", 1e-8), ("mechanism_rtol", 1e-6)):
             _number(name, getattr(self, name), 0.0, ex, open_low=True, high=1.0)
         for name, ex in (("max_border", 256), ("max_columns", 384), ("bland_after", 200), ("max_event_pivots", 20_000)):
             _integer(name, getattr(self, name), 1, ex)

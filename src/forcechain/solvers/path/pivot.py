@@ -44,6 +44,29 @@ def carried_residual(problem, Gt, force, F, scale) -> float:
     return float(np.max(np.abs(Gt @ force - F) / scale, initial=0.0))
 
 
+def _mechanism(system, active, U, scale, st):
+    """The set's residual mechanism of the load change (v, G v, max |G v|), or (None, None, 0) when the set carries
+    it. v = W² (dF − G_Cᵀ df), the least-squares residual, measured as the certificate measures equilibrium; a v
+    above ``carried_rtol`` is a mechanism only if it is closed on the set (G_C v = 0 to ``mechanism_rtol`` of
+    max |G v|): the rounding of the Schur complement of a long border leaves residuals of 1e-11 that are no
+    motion at all, and following one moves U by a gap over rounding. Such a v is computed again from a fresh
+    factorisation of the set; still open there, it is rounding, accepted as carried when below ``residual_max``."""
+    for attempt in range(2):
+        v, Gv = system.mechanism(active, U)
+        size = float(np.max(np.abs(v / system.w ** 2) / scale))
+        if size <= st.carried_rtol:
+            return None, None, 0.0
+        gmax = float(np.max(np.abs(Gv)))
+        if gmax > 0.0 and float(np.max(np.abs(Gv[active]), initial=0.0)) <= st.mechanism_rtol * gmax:
+            return v, Gv, gmax
+        if attempt == 0:
+            system.rebase(active, U)
+    if size <= st.residual_max:
+        return None, None, 0.0
+    raise SolverError(f"the residual mechanism of the path's set of {int(active.sum())} contacts is not closed on the "
+                      f"set (residual {size:.2g}) even from a fresh factorisation: a solve lost its accuracy")
+
+
 def settle(system, problem, active, U, t, F0, dF, scale, settings, report=None) -> Settled:
     """Pivot the set ``active`` (N,) bool, modified in place, and ``U`` (m,), modified in place, at ``t`` until the
     set is optimal for the loads just after t. ``F0``, ``dF``: the load at t = 0 and its change; ``scale``: the
@@ -62,13 +85,11 @@ def settle(system, problem, active, U, t, F0, dF, scale, settings, report=None) 
             raise SolverError(f"the load path did not settle at t = {t:.17g} after {pivots} pivots "
                               f"({degenerate} of zero length): raise PathSettings.max_event_pivots or report the sample")
         bland = bland or pivots >= st.bland_after
-        v, Gv = system.mechanism(active, U)
-        # v = W² (dF − G_Cᵀ df): the least-squares residual of the load change, measured as the certificate does
-        if np.max(np.abs(v / system.w ** 2) / scale) > st.carried_rtol:
+        v, Gv, gmax = _mechanism(system, active, U, scale, st)
+        if v is not None:
             # a mechanism of the set takes the load change: follow it until an open contact closes
             gap = h0 - G @ U
-            gmax = float(np.max(np.abs(Gv)))
-            cand = np.nonzero(~active & (Gv > 1e-12 * gmax))[0]
+            cand = np.nonzero(~active & (Gv > st.pivot_rtol * gmax))[0]
             if cand.size == 0:
                 raise SolverError(f"no contact stops the mechanism at t = {t:.17g}: the load just after t is not "
                                   "carried (it leaves the cone of eq. 11), or a solve lost its accuracy")

@@ -201,7 +201,7 @@ class _Tracer:
         gmax = float(np.max(np.abs(GV)))
         if gmax == 0.0 or np.any(GV[Z] > -1e-9 * gmax):
             return  # some of them would close further, or stay: leave U where it is
-        others = ~active & ~Z & (GV > 1e-12 * gmax)
+        others = ~active & ~Z & (GV > self.st.pivot_rtol * gmax)
         tau = 0.5 * float(np.min(gap[others] / GV[others], initial=np.inf))
         tau = min(tau, hs / float(np.min(-GV[Z])))
         U += tau * V
