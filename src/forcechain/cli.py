@@ -166,6 +166,50 @@ def cmd_solve(args) -> int:
     return 0
 
 
+def _path_stress(text, flag: str, dimension: int):
+    try:
+        return _stress(text, dimension)
+    except InputError as exc:
+        raise InputError(str(exc).replace("--stress", flag, 1)) from None
+
+
+def cmd_path(args) -> int:
+    from .io import to_json, write_load_path
+    from .solvers.path import load_path
+
+    sample = build_sample_from_args(args)
+    a = _path_stress(args.start, "--from", sample.dimension)
+    b = _path_stress(args.end, "--to", sample.dimension)
+    opts = _options(args.option)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path = load_path(sample, args.bc, a, b, method=args.method, tol=args.tol, progress=args.progress, **opts)
+    for w in caught:
+        print(f"forcechain: warning: {w.message}", file=sys.stderr)
+    if args.out:
+        write_load_path(path, args.out, extra={"command": " ".join(sys.argv)})
+    if args.json:
+        print(to_json(path.summary()))
+    else:
+        jumps = np.abs(path.strain_jumps).max(axis=1) if path.n_events else np.zeros(0)
+        print(f"{sample.label}, bc={args.bc}, stress ({', '.join(f'{v:g}' for v in a)}) → "
+              f"({', '.join(f'{v:g}' for v in b)}): {path.n_events} events in {path.solve_seconds:.2f} s")
+        print(f"  intervals {len(path.intervals)}, active {min(iv.n_active for iv in path.intervals)}–"
+              f"{max(iv.n_active for iv in path.intervals)}, pivots {path.stats.get('pivots', 0)}, "
+              f"ties {sum(e.tie for e in path.events)}, degenerate pivots {sum(e.degenerate for e in path.events)}")
+        if jumps.size:
+            print(f"  strain jumps: median {np.median(jumps):.3g}, largest {jumps.max():.3g}")
+        print(f"  strain at t = 0: ({', '.join(f'{v:.6g}' for v in path.intervals[0].strain)}); at t = 1: "
+              f"({', '.join(f'{v:.6g}' for v in path.intervals[-1].strain)})")
+        print(f"  certificate: {'ok' if path.certified else 'FAILED'} on every interval's midpoint")
+        if args.out:
+            print(f"  written to {args.out}")
+    if not path.certified:
+        print("forcechain: error: the path is not certified on every interval", file=sys.stderr)
+        return EXIT_UNCERTIFIED
+    return 0
+
+
 def cmd_campaign_run(args) -> int:
     from .campaign import run_campaign_cli
     return run_campaign_cli(args)
@@ -248,6 +292,33 @@ def make_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", metavar="FILE.h5", help="write the full solution as HDF5")
     s.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(func=cmd_solve)
+
+    q = sub.add_parser("path", help="every rearrangement along a path of loads",
+                       description="Trace the exact equilibrium along σ(t) = (1 − t) FROM + t TO, t in [0, 1]: the "
+                                   "breakpoints where contacts open and close, and the strain on each interval.")
+    q.add_argument("--bc", choices=["periodic", "walls", "pressure"], default="periodic", help="boundary condition (default periodic)")
+    g = q.add_mutually_exclusive_group()
+    g.add_argument("--size", metavar="NXxNY", help="periodic cell (bc periodic) or rectangular block, e.g. 40x46 (default 40x40)")
+    g.add_argument("--hexagon", metavar="P", type=int, help="hexagon with P discs per edge")
+    g.add_argument("--fcc", metavar="NXxNYxNZ", help="FCC spheres: periodic cell (bc periodic) or block")
+    q.add_argument("--alpha", type=float, default=None, help="disorder: δ uniform in [0, alpha] (default 0.01)")
+    d = q.add_mutually_exclusive_group()
+    d.add_argument("--seed", type=int, default=None, help="seed of the δ draw (default 0)")
+    d.add_argument("--delta", metavar="FILE", help="δ from a .npy or text file, one value per disc")
+    q.add_argument("--spawn-key", default=None, metavar="W0,W1,...", help=argparse.SUPPRESS)
+    q.add_argument("--from", dest="start", default=None, metavar="S11,S22,S12", required=True,
+                   help="the load at t = 0 (six numbers in 3-D)")
+    q.add_argument("--to", dest="end", default=None, metavar="S11,S22,S12", required=True,
+                   help="the load at t = 1")
+    q.add_argument("--method", default="auto", choices=available_methods(), help="solver of the cold start at t = 0 (default auto)")
+    q.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
+    q.add_argument("--option", action="append", metavar="KEY=VALUE", help="option of the cold solve, repeatable")
+    q.add_argument("--progress", dest="progress", action="store_true", default=None, help="force a progress bar")
+    q.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    q.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    q.add_argument("--out", metavar="FILE.h5", help="write the path as HDF5 (the forces at each breakpoint)")
+    q.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
+    q.set_defaults(func=cmd_path)
 
     c = sub.add_parser("campaign", help="run ensembles of samples", description="Campaigns: ensembles declared in TOML, run locally or on a Dask cluster, resumable.")
     csub = c.add_subparsers(dest="campaign_command", metavar="ACTION")

@@ -11,6 +11,12 @@ Layout (``forcechain solve --out`` and every campaign sample file):
   ``discs/y`` (n,) and no normals; :func:`read_h5` reads them in the current layout.)
 * ``solution/U`` (m,) the generalized displacements (so the file can be re-certified).
 * ``trajectory/<name>`` (steps,) for iterative methods that recorded one.
+* a load path's file (``forcechain path --out``, :func:`write_load_path`; attribute ``content`` =
+  ``forcechain-path``) is the solution file of its state at t = 0 plus the group ``path``: ``t`` (K,) the
+  breakpoints; ``force`` (K, N) the forces at each (continuous there); ``force_start``, ``force_end`` (N,) at
+  t = 0 and 1; ``opened``/``closed`` the contacts of every event, flat, with ``opened_offsets``/``closed_offsets``
+  (K + 1,); ``t_start``, ``t_end``, ``n_active`` (K + 1,) and ``strain`` (K + 1, n_voigt) per interval;
+  ``certified`` (K + 1,) bool; the summary of ``forcechain path --json`` in the attribute ``summary``.
 * root attributes: every input (sample kind, dims, spacing, alpha, seed, bc,
   stress, method, tol), the summary numbers (JSON in ``summary``), the
   certificate (JSON in ``certificate``) and provenance (package, solver and
@@ -117,6 +123,39 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
                 a[k] = v
             for k, v in (extra or {}).items():
                 a[k] = v if isinstance(v, (int, float, str, np.ndarray, np.generic)) else to_json(v)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def write_load_path(path_obj, path, extra: dict | None = None) -> Path:
+    """Write a :class:`~forcechain.solvers.path.LoadPath` to ``path`` (HDF5, the layout above), atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.path-{os.getpid()}")
+    try:
+        write_solution(path_obj.state_at(0.0), tmp, extra=extra)
+        with h5py.File(tmp, "a") as h:
+            g = h.create_group("path")
+            ev, iv = path_obj.events, path_obj.intervals
+            g["t"] = np.array([e.t for e in ev], dtype=np.float64)
+            g.create_dataset("force", data=path_obj.breakpoint_forces(), compression="gzip", shuffle=True)
+            g["force_start"] = path_obj.force_at(0.0)
+            g["force_end"] = path_obj.force_at(1.0)
+            for name in ("opened", "closed"):
+                parts = [getattr(e, name).astype(np.int64) for e in ev]
+                g[name] = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+                g[f"{name}_offsets"] = np.concatenate([[0], np.cumsum([p.size for p in parts])]).astype(np.int64)
+            g["t_start"] = np.array([i.t_start for i in iv])
+            g["t_end"] = np.array([i.t_end for i in iv])
+            g["n_active"] = np.array([i.n_active for i in iv], dtype=np.int64)
+            g["strain"] = path_obj.strains
+            g["certified"] = np.array([i.certificate.ok for i in iv], dtype=bool)
+            h.attrs["content"] = "forcechain-path"
+            h.attrs["stress_end"] = path_obj.end.stress
+            h.attrs["path_summary"] = to_json(path_obj.summary())
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -208,6 +208,24 @@ class LoadPath:
                              f"again with load_path(..., at=[{t!r}]) or keep_states=True")
         return state_solution(self.problem_at(t), iv, t, self.tol, self.cold.solver_version)
 
+    def force_at(self, t: float) -> np.ndarray:
+        """(N,) the forces at σ(t) (linear on each interval; at a breakpoint both sides agree)."""
+        _check_t(t)
+        iv = self.intervals[self.interval_at(t)]
+        if iv.force_start is None:
+            raise InputError(f"force_at({t!r}): this path kept no states (PathSettings.keep_states=False): trace it "
+                             "again with keep_states=True")
+        f = np.zeros(self.start.n_contacts)
+        f[iv.active] = iv.force_start + (float(t) - iv.t_start) * iv.force_rate
+        return f
+
+    def breakpoint_forces(self) -> np.ndarray:
+        """(K, N) the forces at each breakpoint t_k (those of the interval that starts there)."""
+        out = np.zeros((self.n_events, self.start.n_contacts))
+        for k, e in enumerate(self.events):
+            out[k] = self.force_at(e.t)
+        return out
+
     def summary(self) -> dict:
         """JSON-ready record: the keys of ``forcechain path --json``."""
         p = self.start

@@ -32,7 +32,7 @@ def _bar(progress, desc):
     if progress is False:
         return None
     return tqdm(total=1.0, desc=desc, leave=False, delay=0 if progress else 3.0,
-                bar_format="{desc}: t = {n:.4f} [{elapsed}] {postfix}")
+                bar_format="{desc}: t = {n:.4f} [{elapsed}]{postfix}")
 
 
 def _ends(sample, bc, stress_start, stress_end):
