@@ -8,7 +8,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "forcechain"
 _CORE = {"errors", "version", "provenance", "published", "mechanics", "lines", "boundary", "lattice", "packing",
          "packing_io", "problem", "certificate", "solution"}
 _SOLVERS = {"solvers", "solvers.settings", "solvers.linalg", "solvers.exact", "solvers.finish", "solvers.highs",
-            "solvers.ipm", "solvers.viscous", "solvers.sweep"}
+            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.path"}
 _METHOD = {"errors", "version", "certificate", "solution", "solvers.settings", "solvers.linalg", "solvers.exact",
            "solvers.finish"}
 
@@ -26,7 +26,8 @@ ALLOWED = {
     "solvers.exact": {"errors", "lines", "solution", "certificate", "solvers.settings", "solvers.linalg"},
     "solvers.finish": {"certificate", "solution", "solvers.settings", "solvers.exact"},
     "solvers.highs": _METHOD, "solvers.ipm": _METHOD, "solvers.viscous": _METHOD,
-    "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm"},
+    "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm", "solvers.path"},
+    "solvers.path": _METHOD | {"mechanics", "problem", "solvers"},
     "solvers": {"errors", "certificate", "solvers.settings", "solvers.highs", "solvers.ipm", "solvers.viscous"},
     "io": _CORE,
     "analysis": _CORE | {"io"} | _SOLVERS,

@@ -315,6 +315,9 @@ class PathSettings:
     #: residual (its equilibrium per the load's largest entry, its closure per the largest approach); the Schur
     #: answers leave 1e-13–2e-12.
     refine_rtol: float = 1e-10
+    #: A breakpoint within this of t = 1 is t = 1 (no event): at an end on the boundary of eq. 11, e.g. r = 3, the
+    #: forces of two directions reach zero there together, and their ratio tests land 1e-13 short of it.
+    end_rtol: float = 1e-11
     #: The set is factorised afresh once its border would hold more than this many contacts ...
     max_border: int = 256
     #: ... or the kept solved columns more than this (each n + N* floats).
@@ -335,7 +338,7 @@ class PathSettings:
 
     def __post_init__(self):
         for name, ex in (("tie_rtol", 1e-11), ("carried_rtol", 1e-11), ("residual_max", 1e-9), ("gap_rtol", 1e-12), ("closure_rtol", 1e-12),
-                         ("refine_rtol", 1e-10), ("pivot_rtol", 1e-8), ("mechanism_rtol", 1e-6)):
+                         ("refine_rtol", 1e-10), ("pivot_rtol", 1e-8), ("mechanism_rtol", 1e-6), ("end_rtol", 1e-11)):
             _number(name, getattr(self, name), 0.0, ex, open_low=True, high=1.0)
         for name, ex in (("max_border", 256), ("max_columns", 384), ("bland_after", 200), ("max_event_pivots", 20_000)):
             _integer(name, getattr(self, name), 1, ex)

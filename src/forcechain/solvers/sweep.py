@@ -41,7 +41,9 @@ def solve_load_sweep(sample, bc, stresses, method: str = "ipm", *, tol: float = 
     ----------
     sample : Sample; bc : boundary condition (name or instance).
     stresses : sequence of (σ11, σ22, σ12); e.g. :func:`biaxial_stresses` for the paper's seven.
-    method : "ipm" (warm) or any method name of :func:`forcechain.solve` (cold).
+    method : "ipm" (warm), "path" (the loads must lie on one straight path, in order: one load path from the first
+        to the last, :func:`forcechain.load_path`, its states read off at each; ``options`` go to the path's cold
+        start) or any method name of :func:`forcechain.solve` (cold).
     settings, options : the solver's settings and keywords (for "ipm": :class:`IPMSettings` and its fields).
     sweep : :class:`~forcechain.solvers.settings.SweepSettings` (when a load starts warm).
     """
@@ -52,6 +54,8 @@ def solve_load_sweep(sample, bc, stresses, method: str = "ipm", *, tol: float = 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a small-cell warning is given once below, not per load
         problems = [assemble(sample, bc, st) for st in stresses]
+    if method == "path":
+        return _sweep_on_path(sample, bc, stresses, tol, progress, options)
     if method != "ipm":
         from . import solve  # the front door, for any other method
         if settings is not None:
@@ -87,3 +91,20 @@ def solve_load_sweep(sample, bc, stresses, method: str = "ipm", *, tol: float = 
     finally:
         ne.free()
     return out
+
+
+def _sweep_on_path(sample, bc, stresses, tol, progress, options):
+    """The loads of a sweep read off one load path from the first to the last (each certified at its load)."""
+    from .path import load_path
+    S = np.array(stresses)
+    if len(S) == 1 or np.array_equal(S[0], S[-1]):
+        raise InputError("method='path' needs at least two different loads, the first and last the ends of the path")
+    d = S[-1] - S[0]
+    ts = (S - S[0]) @ d / (d @ d)
+    off = np.max(np.abs(S - (S[0] + ts[:, None] * d[None, :])))
+    if off > 1e-12 * np.max(np.abs(S)) or np.any(np.diff(ts) < 0):
+        raise InputError("method='path' needs loads on one straight path in order (e.g. biaxial_stresses at a fixed "
+                         f"trace; these are {off:.3g} off the line or out of order): use method='ipm'")
+    ts = np.clip(ts, 0.0, 1.0)
+    path = load_path(sample, bc, S[0], S[-1], tol=tol, progress=progress, at=ts, **options)
+    return [path.states[float(t)] for t in ts]

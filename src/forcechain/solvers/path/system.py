@@ -72,6 +72,11 @@ class SetSystem:
         idx = np.nonzero(active)[0]
         out = exact_bordered_ldl(self.problem, idx, U, keep=True, disc_order=self.disc_order, settings=self.exact,
                                  pardiso=self.pardiso)
+        if out is None and self.disc_order is not None:
+            # the whole network's order can leave a pivot of this set perturbed (a hexagon's set of 45 contacts
+            # between walls): the set's own METIS order then decides
+            out = exact_bordered_ldl(self.problem, idx, U, keep=True, settings=self.exact, pardiso=self.pardiso)
+            self.stats["own_orders"] = self.stats.get("own_orders", 0) + 1
         if out is None:
             raise SolverError(f"the bordered LDLᵀ of the path's set of {idx.size} contacts gave no proof of rank "
                               "(a self-stress): the path cannot continue from this set")

@@ -112,7 +112,7 @@ def _requested(at) -> np.ndarray:
         raise InputError(f"at = {at!r} is not a list of numbers: give values of t in [0, 1]") from None
     bad = ts[~((ts >= 0.0) & (ts <= 1.0))]
     if bad.size:
-        raise InputError(f"at holds t = {bad[0]!r} outside [0, 1]: the path runs from t = 0 (stress_start) to "
+        raise InputError(f"at holds t = {float(bad[0])!r} outside [0, 1]: the path runs from t = 0 (stress_start) to "
                          "t = 1 (stress_end)")
     return np.unique(ts)
 
@@ -173,7 +173,9 @@ class _Tracer:
         if dec.size == 0:
             return 1.0
         dt = float(np.min(force[dec] / -rate[dec]))
-        return min(1.0, t + max(dt, 0.0))
+        if t + dt >= 1.0 - self.st.end_rtol:
+            return 1.0  # forces that reach zero at t = 1 itself (a load on the boundary of eq. 11): no event
+        return t + max(dt, 0.0)
 
     def _close(self, active, U):
         """Close the set again (one solve) when U has drifted from G_C U = h0_C by rounding."""
