@@ -185,3 +185,34 @@ def test_one_line_errors():
     with pytest.raises(fc.InputError, match="not for a load path"):
         fc.load_path(s, "pressure", FROM, TO, settings=fc.IPMSettings())
     assert main(["path", "--hexagon", "5", "--bc", "pressure", "--from", "1,1", "--to", "1,1,0"]) == 2
+
+
+def test_analyses_of_a_path(traced):
+    from forcechain.analysis import changes_per_event, events_scaling, jump_sizes, log_histogram, staircase
+    kind, path = traced
+    st = staircase(path)
+    # the ratio rises monotonically along this path (r = 1 → 3) and each step is its interval's strain
+    assert np.all(np.diff(st.r_start) > 0) and st.r_start[0] == pytest.approx(1.0) and st.r_end[-1] == pytest.approx(3.0)
+    np.testing.assert_allclose(st.r_events, st.r_start[1:])
+    np.testing.assert_allclose(np.diff(st.deviator), path.strain_jumps[:, 0] - path.strain_jumps[:, 1], atol=1e-15)
+    j = jump_sizes(path)
+    assert j.shape == (path.n_events,) and np.all(j >= 0)
+    assert changes_per_event(path).sum() == sum(e.opened.size + e.closed.size for e in path.events)
+    c, d, n = log_histogram(j[j > 0] if np.any(j > 0) else [1.0], bins=5)
+    assert n.sum() == max(int(np.count_nonzero(j > 0)), 1)
+    # a power law is recovered exactly
+    fit = events_scaling([1e3, 1e4, 1e5], [10.0, 100.0, 1000.0])
+    assert fit.slope == pytest.approx(1.0) and fit.intercept == pytest.approx(-2.0)
+
+
+def test_the_figure_draws(traced, tmp_path):
+    pytest.importorskip("matplotlib")
+    import matplotlib
+    matplotlib.use("Agg")
+    from forcechain.plotting import plot_load_path
+    kind, path = traced
+    fig = plot_load_path(path, alpha=0.01, sizes=([100, 400, 1600], [3, 9, 40]))
+    assert len(fig.axes) == 4
+    fig.savefig(tmp_path / "path.png")
+    import matplotlib.pyplot as plt
+    plt.close(fig)

@@ -59,6 +59,7 @@ def _mechanism(system, active, U, scale, st):
         gmax = float(np.max(np.abs(Gv)))
         if gmax > 0.0 and float(np.max(np.abs(Gv[active]), initial=0.0)) <= st.mechanism_rtol * gmax:
             return v, Gv, gmax
+        system.stats["rounding_mechanisms"] = system.stats.get("rounding_mechanisms", 0) + 1
         if attempt == 0:
             system.rebase(active, U)
     if size <= st.residual_max:
