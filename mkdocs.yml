@@ -24,6 +24,7 @@ nav:
   - How-to:
       - Solve one sample: howto/solve.md
       - Any packing, and FCC in 3-D: howto/packings.md
+      - Follow a load path: howto/path.md
       - Run a campaign (local or Dask): campaigns.md
       - Reproduce the paper: howto/reproduce.md
       - "Reproduction: results and timings": reproduction.md

@@ -107,10 +107,17 @@ def settle(system, problem, active, U, t, F0, dF, scale, settings, report=None) 
             if report:
                 report(pivots, degenerate)
             continue
-        f = system.forces(active, U)
-        ft = f[:, 0] + t * f[:, 1]
-        df = f[:, 1]
-        res = max(carried_residual(problem, Gt, ft, Ft, scale), carried_residual(problem, Gt, df, dF, scale))
+        for attempt in range(2):
+            f = system.forces(active, U)
+            ft = f[:, 0] + t * f[:, 1]
+            df = f[:, 1]
+            res = max(carried_residual(problem, Gt, ft, Ft, scale), carried_residual(problem, Gt, df, dF, scale))
+            if res <= st.residual_max:
+                break
+            if attempt == 0:
+                # the Schur complement of a long border has lost digits: the set's own factor decides
+                system.stats["accuracy_rebases"] = system.stats.get("accuracy_rebases", 0) + 1
+                system.rebase(active, U)
         if res > st.residual_max:
             raise SolverError(f"the load path's set of {int(active.sum())} contacts does not carry the load at "
                               f"t = {t:.17g} (residual {res:.2g}): a solve lost its accuracy")
