@@ -245,7 +245,8 @@ class SetSystem:
         if not held.all():
             self._add_keys(keys[~held])
             slots = np.concatenate([self.slot_add[add], self.slot_rem[rem]])
-        self._set_border(slots)
+        if slots.size != self.cur.size or not np.array_equal(np.sort(slots), np.sort(self.cur)):
+            self._set_border(slots)  # the same set asked again (forces after its mechanism) keeps its S⁻¹
         return add
 
     def _extended(self, active, add, z, y):
