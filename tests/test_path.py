@@ -216,3 +216,14 @@ def test_the_figure_draws(traced, tmp_path):
     fig.savefig(tmp_path / "path.png")
     import matplotlib.pyplot as plt
     plt.close(fig)
+
+
+def test_a_3d_path_agrees_with_cold_solves():
+    """The same on an FCC block under the pressure BC (six stress components, eq. 7's FCC strain)."""
+    s = fc.fcc_block(2, 2, 2, alpha=0.01, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        path = fc.load_path(s, "pressure", (1, 1, 1, 0, 0, 0), (1.3, 0.9, 0.8, 0, 0, 0), progress=False)
+    assert path.certified and path.n_events >= 1 and path.strains.shape[1] == 6
+    for t in (0.13, 0.61, *(e.t + 1e-7 for e in path.events[:2])):
+        _agrees(path, float(t))

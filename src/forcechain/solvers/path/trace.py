@@ -37,8 +37,9 @@ def _bar(progress, desc):
 
 def _ends(sample, bc, stress_start, stress_end):
     from ...problem import assemble
-    a = as_stress(stress_start)
-    b = as_stress(stress_end)
+    d = int(getattr(sample, "dimension", 2))
+    a = as_stress(stress_start, d)
+    b = as_stress(stress_end, d)
     if np.array_equal(a, b):
         raise InputError(f"stress_start and stress_end are equal ({tuple(a.tolist())}): a path needs two different "
                          "loads; for one load use forcechain.solve")
