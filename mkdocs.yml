@@ -25,9 +25,11 @@ nav:
       - Solve one sample: howto/solve.md
       - Any packing, and FCC in 3-D: howto/packings.md
       - Follow a load path: howto/path.md
+      - "Elastic contacts: soft to rigid": howto/elastic.md
       - Run a campaign (local or Dask): campaigns.md
       - Reproduce the paper: howto/reproduce.md
       - "Reproduction: results and timings": reproduction.md
+      - Response to a point force: howto/response.md
       - Plot from Python: howto/plotting.md
       - Export to ParaView: howto/paraview.md
   - Benchmarks: benchmarks.md

@@ -19,9 +19,12 @@ from .mechanics import (check_sustainable, direction_forces_from_stress, strain_
 from .problem import Problem, assemble
 from .solution import Solution
 from .solvers import (ExactSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings, SweepSettings,
-                      PathSettings, ViscousSettings, available_methods, solve)
+                      PathSettings, ViscousSettings, available_methods, elastic_methods, solve)
+from .solvers.elastic import solve_stiffness_sweep
+from .solvers.settings import ElasticSettings
 from .solvers.sweep import biaxial_stresses, solve_load_sweep
 from .solvers.path import LoadPath, PathEvent, PathInterval, load_path
+from .greens import LinearResponse, Response, response
 
 
 def equilibrium(sample, bc="periodic", stress=(1.0, 1.0, 0.0), method="auto", **options):
@@ -40,5 +43,6 @@ __all__ = [
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
     "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "PardisoSettings",
-    "SweepSettings", "PathSettings",
+    "SweepSettings", "PathSettings", "response", "LinearResponse", "Response", "ElasticSettings", "elastic_methods",
+    "solve_stiffness_sweep",
 ]

@@ -41,6 +41,14 @@ def _stress(text, dimension: int = 2):
     return vals
 
 
+def _stiffness(text):
+    """--stiffness KAPPA: a number (checked by assemble, which names the fix)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--stiffness {text!r} is not a number: give κ > 0, e.g. 10") from None
+
+
 def _numbers(text, flag: str):
     try:
         return [float(v) for v in str(text).split(",") if v.strip()]
@@ -138,7 +146,7 @@ def cmd_solve(args) -> int:
     sample = build_sample_from_args(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        problem = assemble(sample, args.bc, _stress(args.stress, sample.dimension))
+        problem = assemble(sample, args.bc, _stress(args.stress, sample.dimension), stiffness=args.stiffness)
     for w in caught:
         print(f"forcechain: warning: {w.message}", file=sys.stderr)
     opts = _options(args.option)
@@ -157,6 +165,9 @@ def cmd_solve(args) -> int:
         print(f"  {what} {sample.n_discs}, contacts {problem.n_contacts}, active {sol.n_active} ({sol.active_fraction:.4f})")
         print(f"  strain ({comps}) = ({', '.join(f'{v:.6g}' for v in sol.strain)})")
         print(f"  stress from eq. 3      = ({', '.join(f'{v:.6g}' for v in sol.stress)})")
+        if problem.elastic:
+            print(f"  elastic contacts: κ = {problem.stiffness:g} (k = {problem.contact_stiffness:.6g}), mean overlap "
+                  f"{sol.mean_overlap:.6g} α a, coordination {sol.coordination:.4f}")
         print(f"  certificate: {'ok' if c.ok else 'FAILED'} (worst relative residual {c.worst:.2e}, tol {c.tol:g})")
         if args.out:
             print(f"  written to {args.out}")
@@ -233,6 +244,18 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    """Run ``forcechain study NAME``: its ensembles (resumable), its analysis and its report."""
+    from pathlib import Path
+
+    from .studies import run_study
+    out = args.out or f"study_{args.name}"
+    run_study(args.name, scale=args.scale, out=out, workers=args.workers, scheduler=args.scheduler,
+              progress=args.progress)
+    print(f"report: {Path(out) / 'report.md'}; numbers: {Path(out) / 'study.json'}")
+    return 0
+
+
 def cmd_export(args) -> int:
     from .export import export_vtk
     path = export_vtk(args.file, args.vtk)
@@ -247,8 +270,32 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_response(args) -> int:
+    from .greens.ensemble import ResponseSpec, run_response
+    from .lattice import parse_size
+
+    if args.hexagon is not None and args.size is not None:
+        raise InputError("give either --size or --hexagon, not both")
+    disc = args.disc
+    if disc != "top":
+        try:
+            disc = int(disc)
+        except ValueError:
+            raise InputError(f"--disc {args.disc!r} is not an index or 'top'") from None
+    force = _numbers(args.force, "--force")
+    spec = ResponseSpec(bc=args.bc, hexagon=None if args.size else (args.hexagon or 40),
+                        size=tuple(parse_size(args.size)) if args.size else None, seed=args.seed, alpha=args.alpha,
+                        stress=tuple(_stress(args.stress)), disc=disc, force=tuple(force), samples=args.samples,
+                        scale=args.scale, method=args.method, depths=tuple(int(v) for v in _numbers(args.depths, "--depths"))
+                        if args.depths else ())
+    summary = run_response(spec, args.out, progress=args.progress)
+    print(f"forcechain: {summary['samples']} responses ({summary['modes']['linear']} linear, "
+          f"{summary['modes']['finite']} finite) in {summary['seconds']:.1f} s; report: {args.out}/report.md")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
-    from .solvers import available_methods
+    from .solvers import available_methods, elastic_methods
 
     p = argparse.ArgumentParser(prog="forcechain", description="Exact equilibrium of rigid disc packings (Ouaguenouni & Roux).")
     p.add_argument("--version", action="version", version=f"forcechain {__version__}")
@@ -283,7 +330,10 @@ def make_parser() -> argparse.ArgumentParser:
                     help="or: particles within D mean diameters of a box face are walls (bc walls)")
     pk.add_argument("--box", default=None, metavar="LX,LY[,LZ]", help="the box of a text file (periodic under bc "
                                                                       "periodic)")
-    s.add_argument("--method", default="auto", choices=available_methods(), help="solver (default auto)")
+    s.add_argument("--stiffness", type=_stiffness, default=None, metavar="KAPPA",
+                   help="elastic contacts of stiffness level κ = k α / P (k = κ P / α); default: rigid")
+    s.add_argument("--method", default="auto", choices=list(dict.fromkeys(available_methods() + elastic_methods())),
+                   help="solver (default auto; clarabel: the reference of --stiffness)")
     s.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
     s.add_argument("--option", action="append", metavar="KEY=VALUE", help="solver option, repeatable (e.g. xi=1/h)")
     s.add_argument("--progress", dest="progress", action="store_true", default=None, help="force a progress bar")
@@ -339,7 +389,7 @@ def make_parser() -> argparse.ArgumentParser:
     cs.set_defaults(func=cmd_campaign_status)
 
     r = sub.add_parser("reproduce", help="recompute the paper's results and figures 1-7", description="Run the campaigns the paper needs and write report.html, report.md, fig1-7.png and summary.json.")
-    r.add_argument("--scale", choices=["quick", "default", "paper"], default="default", help="sizes and sample counts (default: default)")
+    r.add_argument("--scale", choices=["quick", "default", "paper", "large"], default="default", help="sizes and sample counts (default: default; docs/reproduction.md, \"Scales\")")
     r.add_argument("--out", default="reproduce_out", metavar="DIR", help="output directory (default reproduce_out)")
     r.add_argument("--workers", type=int, default=None, metavar="N")
     r.add_argument("--scheduler", default=None, metavar="ADDRESS")
@@ -347,9 +397,50 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     r.set_defaults(func=cmd_reproduce)
 
-    e = sub.add_parser("export", help="write a ParaView (VTK PolyData) file", description="Export a solution file to VTK PolyData: discs as points, contacts as lines.")
-    e.add_argument("file", metavar="FILE.h5")
-    e.add_argument("--vtk", required=True, metavar="OUT.vtp")
+    from .studies import STUDIES
+    st = sub.add_parser("study", help="run a study beyond the paper (ensembles, analysis, report)",
+                        description="Studies: " + "; ".join(f"{k}: {v[1]}" for k, v in STUDIES.items())
+                        + ". Ensembles run through the campaign engine (rerun to resume).")
+    st.add_argument("name", choices=sorted(STUDIES), help="the study")
+    st.add_argument("--scale", default="default", help="sizes and sample counts (fcc: quick, default, large)")
+    st.add_argument("--out", default=None, metavar="DIR", help="output directory (default study_NAME)")
+    st.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes (default: cores)")
+    st.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler to run on instead")
+    st.add_argument("--no-progress", dest="progress", action="store_false", default=True)
+    st.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
+    st.set_defaults(func=cmd_study)
+
+    rp = sub.add_parser("response", help="ensemble response of a pile to a point force",
+                        description="The response of piles on a rigid floor to a point force on a top disc: per-sample "
+                                    "HDF5, summary.json (profiles at depths), figures and report.md.")
+    rp.add_argument("--bc", choices=["walls", "pressure", "pile", "box"], default="walls",
+                    help="walls: the paper's rigid walls, the bottom row the floor; pressure (= pile): the bottom row "
+                         "fixed, the other sides free under the stress; box: bottom row and sides fixed")
+    rg = rp.add_mutually_exclusive_group()
+    rg.add_argument("--hexagon", metavar="P", type=int, default=None, help="hexagon with P discs per edge (default 40)")
+    rg.add_argument("--size", metavar="NXxNY", default=None, help="or a rectangular block")
+    rp.add_argument("--seed", type=int, default=1, help="seed of sample 0; sample i has seed + i (default 1)")
+    rp.add_argument("--alpha", type=float, default=0.01, help="disorder (default 0.01)")
+    rp.add_argument("--stress", default=None, metavar="S11,S22,S12", help="the pile's stress (default 1,1,0)")
+    rp.add_argument("--disc", default="top", help="the loaded disc: an index or top (default top)")
+    rp.add_argument("--force", default="0,-1", metavar="FX,FY", help="the point force (default 0,-1)")
+    rp.add_argument("--samples", type=int, default=32, help="number of samples (default 32)")
+    rp.add_argument("--scale", type=float, default=1e-3, help="scale of the finite re-solve where the active network "
+                                                              "cannot carry the force (default 1e-3)")
+    rp.add_argument("--depths", default=None, metavar="D1,D2,...", help="depths of the profiles in summary.json "
+                                                                      "(default 2, 4, 8, … and the deepest row)")
+    rp.add_argument("--method", default="auto", choices=available_methods(), help="solver (default auto)")
+    rp.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    rp.add_argument("--no-progress", dest="progress", action="store_false", default=True, help="no progress bar")
+    rp.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
+    rp.set_defaults(func=cmd_response)
+
+    e = sub.add_parser("export", help="write a ParaView (VTK PolyData) file",
+                       description="Export a solution file to VTK PolyData: particles as points (with their "
+                                   "diameter), contacts as lines with their force, gap and active flag.")
+    e.add_argument("file", metavar="FILE.h5", help="a solution file written by solve --out or a campaign")
+    e.add_argument("--vtk", required=True, metavar="OUT.vtp",
+                   help="the VTK file to write (ParaView steps: docs/howto/paraview.md)")
     e.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     e.set_defaults(func=cmd_export)
 

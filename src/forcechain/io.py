@@ -8,7 +8,8 @@ Layout (``forcechain solve --out`` and every campaign sample file):
   ``contacts/h0`` (N,) float64; ``contacts/active`` (N,) bool; a packing's ``contacts/length`` (N,) |r_l|.
 * ``discs/x`` (n, d) centres, ``discs/diameter`` (n,), ``discs/u`` (n, d) displacements; a lattice's
   ``discs/delta`` (n,); a packing's ``discs/wall`` (n,) bool. (Files of format version 1 had ``discs/x`` and
-  ``discs/y`` (n,) and no normals; :func:`read_h5` reads them in the current layout.)
+  ``discs/y`` (n,) and no normals; :func:`read_h5` reads them in the current layout.) A problem assembled
+  with an extra load (``assemble(..., extra_load=)``) has it in ``discs/extra_load`` (n, d).
 * ``solution/U`` (m,) the generalized displacements (so the file can be re-certified).
 * ``trajectory/<name>`` (steps,) for iterative methods that recorded one.
 * a load path's file (``forcechain path --out``, :func:`write_load_path`; attribute ``content`` =
@@ -79,6 +80,8 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
             d["x"] = s.x
             d["diameter"] = s.diameters
             d["u"] = solution.displacement
+            if p.extra_load is not None:
+                d["extra_load"] = p.extra_load
             packing = s.kind == "packing"
             if packing:
                 c["length"] = p.length
@@ -110,6 +113,7 @@ def write_solution(solution, path, extra: dict | None = None) -> Path:
                 a["source"] = s.source
             a["bc"] = p.bc.name
             a["stress"] = p.stress
+            a["stiffness"] = float(getattr(p, "stiffness", np.inf))  # κ of elastic contacts; inf: rigid
             a["method"] = solution.method
             a["status"] = solution.status
             a["message"] = solution.message
@@ -216,11 +220,18 @@ def load_solution(path, *, tol: float | None = None):
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        problem = assemble(sample, str(a["bc"]), np.asarray(a["stress"], dtype=np.float64))
+        kappa = float(a.get("stiffness", np.inf))
+        problem = assemble(sample, str(a["bc"]), np.asarray(a["stress"], dtype=np.float64),
+                           stiffness=kappa if np.isfinite(kappa) else None, extra_load=d["discs"].get("extra_load"))
     f = d["contacts"]["force"]
     U = d["solution"]["U"]
     active = d["contacts"]["active"].astype(bool)
-    cert = certify(problem, f, U, active, float(a["tol"]) if tol is None else tol)
+    tol = float(a["tol"]) if tol is None else tol
+    if problem.elastic:
+        from .elastic import certify_elastic
+        cert = certify_elastic(problem, f, U, active, tol)
+    else:
+        cert = certify(problem, f, U, active, tol)
     traj = d.get("trajectory")
     return Solution(problem, f, U, active, str(a["method"]), str(a["status"]), str(a["message"]), cert,
                     float(a["solve_seconds"]), int(d["summary"].get("iterations", 0)), str(a["solver_version"]), traj)
