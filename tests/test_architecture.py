@@ -27,7 +27,11 @@ ALLOWED = {
     "solvers.exact": {"errors", "lines", "solution", "certificate", "solvers.settings", "solvers.linalg"},
     "solvers.finish": {"certificate", "solution", "solvers.settings", "solvers.exact"},
     "solvers.highs": _METHOD, "solvers.ipm": _METHOD, "solvers.viscous": _METHOD,
-            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.elastic", "solvers.path"}
+    "solvers.elastic": _METHOD | {"elastic", "problem", "solvers.ipm"},
+    "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm", "solvers.path"},
+    "solvers.path": _METHOD | {"mechanics", "problem", "solvers"},
+    "solvers": {"errors", "certificate", "solvers.settings", "solvers.highs", "solvers.ipm", "solvers.viscous",
+                "solvers.elastic"},
     "io": _CORE,
     "analysis": _CORE | {"io"} | _SOLVERS,
     "campaign": _CORE | {"io", "analysis"} | _SOLVERS,
