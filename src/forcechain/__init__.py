@@ -18,11 +18,12 @@ from .mechanics import (check_sustainable, direction_forces_from_stress, strain_
                         stress_from_direction_forces)
 from .problem import Problem, assemble
 from .solution import Solution
-from .solvers import (ExactSettings, FaceSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings,
-                      SweepSettings, ViscousSettings, available_methods, elastic_methods, solve)
+from .solvers import (ExactSettings, FaceSettings, HighsSettings, IPMSettings, PardisoSettings, PathSettings,
+                      RepairSettings, SweepSettings, ViscousSettings, available_methods, elastic_methods, solve)
 from .solvers.elastic import solve_stiffness_sweep
 from .solvers.settings import ElasticSettings
 from .solvers.sweep import biaxial_stresses, solve_load_sweep
+from .solvers.path import LoadPath, PathEvent, PathInterval, load_path
 from .greens import LinearResponse, Response, response
 
 
@@ -36,11 +37,12 @@ __all__ = [
     "Packing", "make_packing", "read_packing", "write_packing",
     "Periodic", "RigidWalls", "PressureBoundary", "boundary_from_name",
     "Problem", "assemble", "solve", "equilibrium", "available_methods", "Solution", "solve_load_sweep", "biaxial_stresses",
+    "load_path", "LoadPath", "PathEvent", "PathInterval",
     "Certificate", "certify", "check_sustainable", "direction_forces_from_stress",
     "stress_from_direction_forces", "strain_from_lambdas",
     "ForceChainError", "InputError", "UnsustainableLoadError", "SolverError", "CertificateError",
     "MarginalLoadWarning", "SmallCellWarning", "CornerStrutWarning", "__version__",
     "IPMSettings", "HighsSettings", "ViscousSettings", "ExactSettings", "RepairSettings", "FaceSettings",
-    "PardisoSettings", "SweepSettings", "response", "LinearResponse", "Response", "ElasticSettings",
+    "PardisoSettings", "SweepSettings", "PathSettings", "response", "LinearResponse", "Response", "ElasticSettings",
     "elastic_methods", "solve_stiffness_sweep",
 ]
