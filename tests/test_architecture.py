@@ -8,7 +8,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "forcechain"
 _CORE = {"errors", "version", "provenance", "published", "mechanics", "lines", "boundary", "lattice", "packing",
          "packing_io", "problem", "certificate", "solution", "elastic"}
 _SOLVERS = {"solvers", "solvers.settings", "solvers.linalg", "solvers.exact", "solvers.finish", "solvers.highs",
-            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.elastic"}
+            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.elastic", "solvers.path"}
 _METHOD = {"errors", "version", "certificate", "solution", "solvers.settings", "solvers.linalg", "solvers.exact",
            "solvers.finish"}
 
@@ -28,7 +28,8 @@ ALLOWED = {
     "solvers.finish": {"certificate", "solution", "solvers.settings", "solvers.exact"},
     "solvers.highs": _METHOD, "solvers.ipm": _METHOD, "solvers.viscous": _METHOD,
     "solvers.elastic": _METHOD | {"elastic", "problem", "solvers.ipm"},
-    "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm"},
+    "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm", "solvers.path"},
+    "solvers.path": _METHOD | {"mechanics", "problem", "solvers"},
     "solvers": {"errors", "certificate", "solvers.settings", "solvers.highs", "solvers.ipm", "solvers.viscous",
                 "solvers.elastic"},
     "io": _CORE,

@@ -28,11 +28,12 @@ from functools import partial
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
 from .highs import solve_highs
-from .settings import (ExactSettings, FaceSettings, HighsSettings, IPMSettings, PardisoSettings, RepairSettings,
-                       SweepSettings, ViscousSettings)
+from .settings import (ExactSettings, FaceSettings, HighsSettings, IPMSettings, PardisoSettings, PathSettings,
+                       RepairSettings, SweepSettings, ViscousSettings)
 
 __all__ = ["solve", "available_methods", "elastic_methods", "METHODS", "IPMSettings", "HighsSettings",
-           "ViscousSettings", "ExactSettings", "RepairSettings", "FaceSettings", "PardisoSettings", "SweepSettings"]
+           "ViscousSettings", "ExactSettings", "RepairSettings", "FaceSettings", "PardisoSettings", "SweepSettings",
+           "PathSettings"]
 
 
 def _ipm(problem, **kw):
