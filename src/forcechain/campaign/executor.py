@@ -283,3 +283,29 @@ def run_campaign(spec, store, workers: int | None = None, scheduler: str | None 
         raise ForceChainError(f"lost the Dask scheduler {scheduler} with {n_lost} task(s) unfinished: "
                               "run the same command again to resume")
     return report
+
+
+def run_together(specs: dict, root, *, workers: int | None = None, scheduler: str | None = None,
+                 progress: bool = True) -> dict:
+    """Run (or resume) several campaigns at the same time on one Dask client (:func:`cluster`), ``specs[name]``
+    into ``root/name``, so that one campaign's slow last samples do not leave the workers idle; name → the
+    summary table of its finished samples, with absolute ``path`` s. The caller decides what too few means."""
+    from concurrent.futures import ThreadPoolExecutor
+    from pathlib import Path
+
+    from .store import load_summary
+    root = Path(root)
+    if specs:
+        with cluster(None if scheduler else workers, scheduler, progress) as client, \
+                ThreadPoolExecutor(len(specs), thread_name_prefix="campaign") as pool:
+            running = [pool.submit(run_campaign, spec, root / name, scheduler=client, progress=progress)
+                       for name, spec in specs.items()]
+            for fut in running:
+                fut.result()
+    frames = {}
+    for name in specs:
+        store = root / name
+        df = load_summary(store).copy()
+        df["path"] = [str(p if os.path.isabs(str(p)) else store / str(p)) for p in df["path"]]
+        frames[name] = df
+    return frames

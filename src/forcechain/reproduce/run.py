@@ -122,11 +122,9 @@ def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) ->
     do not leave the other workers idle. A campaign with unfinished samples is analysed
     as far as it got (the report counts the rest); one with none finished is an error.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
+    _campaign_api()  # the engine is there, or a one-line error naming the extra
     from ..campaign import load_spec
-    from ..campaign.executor import cluster
-    run_campaign, load_summary = _campaign_api()
+    from ..campaign.executor import run_together
     out = Path(out)
     frames, missing, specs = {}, {}, {}
     with warnings.catch_warnings():
@@ -136,23 +134,16 @@ def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) ->
             if progress:
                 print(f"forcechain reproduce: campaign {name}: {specs[name].n_tasks} samples → "
                       f"{out / 'store' / name}", file=sys.stderr)
-        with cluster(None if scheduler else workers, scheduler, progress) as client, \
-                ThreadPoolExecutor(len(specs), thread_name_prefix="campaign") as pool:
-            running = [pool.submit(run_campaign, spec, out / "store" / name, scheduler=client, progress=progress)
-                       for name, spec in specs.items()]
-            for fut in running:
-                fut.result()
+        done = run_together(specs, out / "store", workers=workers, scheduler=scheduler, progress=progress)
     for name, spec in specs.items():
         store = out / "store" / name
-        df = load_summary(store)
+        df = done[name]
         if len(df) == 0:
             raise SolverError(f"campaign {name}: no sample finished (see {store}/failures)")
         if len(df) < spec.n_tasks:
             missing[name] = spec.n_tasks - len(df)
             print(f"forcechain reproduce: warning: campaign {name}: {missing[name]} of {spec.n_tasks} samples did not "
                   f"finish (see {store}/failures); rerun to retry them", file=sys.stderr)
-        df = df.copy()
-        df["path"] = [str(p if os.path.isabs(str(p)) else store / str(p)) for p in df["path"]]
         frames.setdefault(family(name), []).append(df)
     # a family run as one campaign per sample count is analysed as one table
     frames = {k: v[0] if len(v) == 1 else pd.concat(v, ignore_index=True) for k, v in frames.items()}

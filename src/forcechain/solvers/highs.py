@@ -8,8 +8,6 @@ routes to the same unique optimum.
 """
 from __future__ import annotations
 
-import os
-import sys
 import time
 from importlib.metadata import version as _pkg_version
 
@@ -20,25 +18,11 @@ from ..certificate import CERTIFICATE_TOL, certify
 from ..errors import InputError, UnsustainableLoadError
 from ..solution import ACTIVE_RTOL, Solution
 from .exact import ExactSolver
+from .exact.lp import silent_highs as quiet_highs
 from .finish import finish
 from .settings import HighsSettings, with_options
 
 HIGHS_VERSION = f"highspy {_pkg_version('highspy')}"
-
-
-def quiet_highs() -> "highspy.Highs":
-    """A ``highspy.Highs`` with its banner (printed on construction to fd 1) silenced."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            h = highspy.Highs()
-            h.setOptionValue("output_flag", False)
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-    return h
 
 
 def solve_highs(problem, *, algorithm: str = "simplex", tol: float = CERTIFICATE_TOL,

@@ -18,7 +18,6 @@ tables, limits, tail fits, provenance), ``report.md``, ``fig_sizes.png`` and ``f
 from __future__ import annotations
 
 import json
-import os
 import sys
 import warnings
 from dataclasses import asdict, dataclass
@@ -126,10 +125,8 @@ def campaign_specs(scale) -> dict:
 def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) -> dict:
     """Run (or resume) every campaign of ``scale`` into ``OUT/store/<name>`` on one Dask client; name → DataFrame
     of the finished samples (absolute paths). A campaign with no finished sample is an error."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from ..campaign import load_spec, load_summary, run_campaign
-    from ..campaign.executor import cluster
+    from ..campaign import load_spec
+    from ..campaign.executor import run_together
     from ..errors import quiet_ensemble_warnings
     out = Path(out)
     specs = {}
@@ -140,24 +137,14 @@ def run_campaigns(scale, out, *, workers=None, scheduler=None, progress=True) ->
         total = sum(s.n_tasks for s in specs.values())
         if progress:
             print(f"forcechain study fcc: {len(specs)} campaigns, {total} samples → {out / 'store'}", file=sys.stderr)
-        with cluster(None if scheduler else workers, scheduler, progress) as client, \
-                ThreadPoolExecutor(len(specs), thread_name_prefix="campaign") as pool:
-            running = [pool.submit(run_campaign, spec, out / "store" / name, scheduler=client, progress=progress)
-                       for name, spec in specs.items()]
-            for fut in running:
-                fut.result()
-    frames = {}
+        frames = run_together(specs, out / "store", workers=workers, scheduler=scheduler, progress=progress)
     for name, spec in specs.items():
-        store = out / "store" / name
-        df = load_summary(store)
+        store, df = out / "store" / name, frames[name]
         if len(df) == 0:
             raise SolverError(f"campaign {name}: no sample finished (see {store}/failures); rerun to retry")
         if len(df) < spec.n_tasks:
             print(f"forcechain study fcc: warning: campaign {name}: {spec.n_tasks - len(df)} of {spec.n_tasks} "
                   f"samples did not finish (see {store}/failures); rerun to retry them", file=sys.stderr)
-        df = df.copy()
-        df["path"] = [str(p if os.path.isabs(str(p)) else store / str(p)) for p in df["path"]]
-        frames[name] = df
     return frames
 
 

@@ -7,12 +7,11 @@ import sys
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["quiet_highs", "highs_lp", "highs_qp"]
+__all__ = ["silent_highs", "quiet_highs", "highs_lp", "highs_qp"]
 
 
-def quiet_highs():
-    """A ``highspy.Highs`` with its banner (printed on construction to fd 1) silenced, its dual simplex and
-    tolerances of 1e-10 set, as :func:`forcechain.solvers.highs.quiet_highs` (which this layer may not import)."""
+def silent_highs():
+    """A ``highspy.Highs`` with its banner (printed on construction to fd 1) silenced (the methods' HiGHS too)."""
     import highspy
     sys.stdout.flush()
     saved = os.dup(1)
@@ -24,6 +23,12 @@ def quiet_highs():
     finally:
         os.dup2(saved, 1)
         os.close(saved)
+    return h
+
+
+def quiet_highs():
+    """:func:`silent_highs` with its primal and dual feasibility tolerances at 1e-10, for the LPs on a face."""
+    h = silent_highs()
     h.setOptionValue("primal_feasibility_tolerance", 1e-10)
     h.setOptionValue("dual_feasibility_tolerance", 1e-10)
     return h

@@ -25,7 +25,6 @@ whole face): the same to 5e-15 of the strain, 2–14 LPs a component.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from ...solution import strain_gradient, strain_gradient_by_disc, strain_names
 from ..settings import FaceSettings
