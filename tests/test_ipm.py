@@ -419,7 +419,7 @@ def test_a_whole_closed_row_under_sigma_ratio_10_is_resolved_by_the_proximal_ter
 def test_walls_hexagon_whose_final_set_drops_a_weak_structure_is_certified():
     """Walls hexagon p = 40, seed 1: the interior point's last sets miss a weak structure (12 contacts of
     2e-4 f_s) that its sets at μ ≈ 1e-7 had; the replay of those sets and the U-only mending give HiGHS's
-    solution (before session 3 this sample failed under ipm and fell back to HiGHS)."""
+    solution (an interior point without the replay failed on this sample and fell back to HiGHS)."""
     p = fc.assemble(fc.hexagon(40, seed=1), "walls")
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
@@ -429,8 +429,8 @@ def test_walls_hexagon_whose_final_set_drops_a_weak_structure_is_certified():
 @pytest.mark.validation
 def test_an_early_set_with_a_self_stress_does_not_send_the_earlier_sets_to_the_exact_solve(monkeypatch):
     """Periodic 160×160, seed 1: the early set of iteration 23 (101 undecided) carries a self-stress. The sets of
-    the iterations before are not tried until the iteration settles (they were, at 1.75 s each, before session
-    6): one failed set, then iteration 24's certifies."""
+    the iterations before are not tried until the iteration settles (trying each costs 1.75 s): one failed set,
+    then iteration 24's certifies."""
     calls = []
     real = policy.finish
     monkeypatch.setattr(policy, "finish", lambda problem, **k: calls.append(k["iterations"]) or real(problem, **k))
@@ -448,7 +448,7 @@ def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
     """Periodic 112×112 cell, seed 1, σ11/σ22 = 3 (the paper's sixth biaxial load): the set of iteration 21
     misses a chain of two contacts of 4.6e-5 f_s (equilibrium residual 1.2e-8, just above tolerance) that the
     mending rounds do not find; the set widened by the iteration's undecided contacts gives HiGHS's solution
-    (before session 4 the interior point ran to its 80-iteration cap and the sweep fell back to HiGHS)."""
+    (without the widening the interior point ran to its 80-iteration cap and the sweep fell back to HiGHS)."""
     p = fc.assemble(fc.periodic_cell(112, 112, alpha=0.01, seed=1), "periodic", biaxial_stresses()[5])
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     ref = fc.solve(p, method="highs-ds").raise_for_status()
