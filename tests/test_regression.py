@@ -32,7 +32,9 @@ def test_grid_case_is_unchanged(key):
     _check(key)
 
 
+# the 10⁵-disc cell (40 s alone) runs with -m validation, which keeps the default suite under its 10 minutes
 @pytest.mark.slow
-@pytest.mark.parametrize("key", R.large_keys())
+@pytest.mark.parametrize("key", [pytest.param(k, marks=pytest.mark.validation) if "periodic-316" in k else k
+                                 for k in R.large_keys()])
 def test_large_case_is_unchanged(key):
     _check(key)
