@@ -84,9 +84,9 @@ class StudyScale:
 SCALES = {
     # seconds on 2 cores: the smoke test of the pipeline (not a measurement)
     "quick": StudyScale("quick", (4, 5, 6), (4, 4, 4), (24, 32), (4, 4)),
-    # about 1.5 h on 2 idle cores: 4·8³ = 2 048 to 4·16³ = 16 384 spheres
-    "default": StudyScale("default", (8, 10, 12, 14, 16), (16, 12, 8, 6, 4), (40, 56, 72, 96), (16, 16, 16, 16)),
-    # the default sizes and 4·20³ = 32 000 spheres; several hours
+    # about 20 min on 2 cores: 4·6³ = 864 to 4·12³ = 6 912 spheres (a 4·16³ sample alone takes ~10 min)
+    "default": StudyScale("default", (6, 8, 10, 12), (16, 12, 8, 6), (40, 56, 72, 96), (16, 16, 16, 16)),
+    # up to 4·20³ = 32 000 spheres; several hours
     "large": StudyScale("large", (8, 10, 12, 14, 16, 20), (16, 12, 8, 6, 4, 3), (40, 56, 72, 96, 128),
                         (16, 16, 16, 16, 8)),
 }
