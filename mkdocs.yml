@@ -24,6 +24,7 @@ nav:
   - How-to:
       - Solve one sample: howto/solve.md
       - Any packing, and FCC in 3-D: howto/packings.md
+      - "The FCC model's constants (a study)": howto/fcc-study.md
       - Follow a load path: howto/path.md
       - "Elastic contacts: soft to rigid": howto/elastic.md
       - Run a campaign (local or Dask): campaigns.md

@@ -92,13 +92,15 @@ def test_uncertified_exit_code(capsys):
     assert "not certified" in captured.err
 
 
-def test_version_and_help():
-    r = run(["--version"])
+def test_version_and_help(capsys):
+    r = run(["--version"])  # the console entry point itself, once
     assert r.returncode == 0 and r.stdout.startswith("forcechain ")
     for cmd in (["--help"], ["solve", "--help"], ["campaign", "run", "--help"], ["campaign", "status", "--help"],
-                ["reproduce", "--help"], ["export", "--help"], ["plot", "--help"]):
-        r = run(cmd)
-        assert r.returncode == 0 and "usage:" in r.stdout, cmd
+                ["reproduce", "--help"], ["study", "--help"], ["response", "--help"], ["path", "--help"],
+                ["export", "--help"], ["plot", "--help"]):
+        with pytest.raises(SystemExit) as stop:
+            main(cmd)
+        assert stop.value.code == 0 and "usage:" in capsys.readouterr().out, cmd
 
 
 def test_spawn_key_reproduces_a_seed_sequence_sample(tmp_path):

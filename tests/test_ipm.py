@@ -337,7 +337,9 @@ def test_biaxial_stresses_are_the_papers_seven():
     assert np.all(st[:, 2] == 0)
 
 
-@pytest.mark.parametrize("bc,make", [CASES[0], CASES[2]], ids=["periodic-30x30", "walls-hex"])
+# the periodic sweep (seven loads at 900 discs, ~20 s) runs with -m validation: the default suite's 10 minutes
+@pytest.mark.parametrize("bc,make", [pytest.param(*CASES[0], marks=pytest.mark.validation, id="periodic-30x30"),
+                                     pytest.param(*CASES[2], id="walls-hex")])
 def test_sweep_equals_cold_solves(bc, make):
     """The paper's seven loads, and a fine sweep (which takes the warm-start path), equal cold solves."""
     s = make(5)
