@@ -118,21 +118,9 @@ def weighted_polynomial_intercept(x, y, yerr, degree: int = 2) -> Mean:
     quadratic term of a boundary layer that is not thin compared with the
     sample) shows as a different intercept. Covariance inflated by χ²/dof > 1.
     """
-    x, y, yerr = _check_xy(x, y, yerr, degree + 1 + (0 if yerr is not None else 1))
-    A = np.vander(x, degree + 1, increasing=True)
-    w = np.ones_like(y) if yerr is None else 1.0 / yerr
-    Aw = A * w[:, None]
-    coef, *_ = np.linalg.lstsq(Aw, y * w, rcond=None)
-    cov = np.linalg.inv(Aw.T @ Aw)
-    dof = x.size - degree - 1
-    chi2 = float(np.sum(((y - A @ coef) * w) ** 2))
-    if yerr is None:
-        cov = cov * chi2 / max(dof, 1)
-        birge = 1.0
-    else:
-        birge = max(1.0, chi2 / dof) if dof > 0 else 1.0
-        cov = cov * birge
-    return Mean(float(coef[0]), float(np.sqrt(cov[0, 0])), chi2, int(dof), float(birge), int(x.size))
+    from .finite_size import polynomial_fit  # the one weighted polynomial fit (without errors: ≥ degree + 2 points)
+    p = polynomial_fit(x, y, yerr, degree)
+    return Mean(float(p.coef[0]), float(np.sqrt(p.cov[0, 0])), p.chi2, p.dof, p.birge, p.n_points)
 
 
 @dataclass(frozen=True)
