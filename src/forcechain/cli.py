@@ -318,6 +318,32 @@ def cmd_response(args) -> int:
     return 0
 
 
+def _add_lattice_sample_arguments(p):
+    """--bc and the lattice sample of ``solve`` and ``path`` (read by :func:`build_sample_from_args`); the group
+    of --size, --hexagon and --fcc, to which a command may add another source."""
+    p.add_argument("--bc", choices=["periodic", "walls", "pressure"], default="periodic",
+                   help="boundary condition (default periodic)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--size", metavar="NXxNY", help="periodic cell (bc periodic) or rectangular block, e.g. 40x40 (default)")
+    g.add_argument("--hexagon", metavar="P", type=int, help="hexagon with P discs per edge")
+    g.add_argument("--fcc", metavar="NXxNYxNZ", help="FCC spheres: periodic cell (bc periodic) or block of NX×NY×NZ "
+                                                     "cubic cells, e.g. 12x12x12")
+    p.add_argument("--alpha", type=float, default=None, help="disorder: δ uniform in [0, alpha] (default 0.01)")
+    d = p.add_mutually_exclusive_group()
+    d.add_argument("--seed", type=int, default=None, help="seed of the δ draw (default 0)")
+    d.add_argument("--delta", metavar="FILE", help="δ from a .npy or text file, one value per disc")
+    p.add_argument("--spawn-key", default=None, metavar="W0,W1,...",
+                   help="spawn key of the seed's SeedSequence (reproduces a campaign sample: its file's seed_spawn_key)")
+    return g
+
+
+def _add_progress_json_arguments(p):
+    """--progress / --no-progress (neither: None, the solver's own choice) and --json."""
+    p.add_argument("--progress", dest="progress", action="store_true", default=None, help="force a progress bar")
+    p.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
 def make_parser() -> argparse.ArgumentParser:
     from .solvers import available_methods, elastic_methods
 
@@ -327,18 +353,8 @@ def make_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     s = sub.add_parser("solve", help="solve one sample", description="Build one sample, apply a boundary condition and a load, solve and certify the equilibrium.")
-    s.add_argument("--bc", choices=["periodic", "walls", "pressure"], default="periodic", help="boundary condition (default periodic)")
-    g = s.add_mutually_exclusive_group()
-    g.add_argument("--size", metavar="NXxNY", help="periodic cell (bc periodic) or rectangular block, e.g. 40x40 (default)")
-    g.add_argument("--hexagon", metavar="P", type=int, help="hexagon with P discs per edge")
-    g.add_argument("--fcc", metavar="NXxNYxNZ", help="FCC spheres: periodic cell (bc periodic) or block of NX×NY×NZ "
-                                                     "cubic cells, e.g. 12x12x12")
+    g = _add_lattice_sample_arguments(s)
     g.add_argument("--packing", metavar="FILE", help="any packing from a file (LAMMPS dump, GSD, text/CSV/NumPy)")
-    s.add_argument("--alpha", type=float, default=None, help="disorder: δ uniform in [0, alpha] (default 0.01)")
-    d = s.add_mutually_exclusive_group()
-    d.add_argument("--seed", type=int, default=None, help="seed of the δ draw (default 0)")
-    d.add_argument("--delta", metavar="FILE", help="δ from a .npy or text file, one value per disc")
-    s.add_argument("--spawn-key", default=None, metavar="W0,W1,...", help="spawn key of the seed's SeedSequence (reproduces a campaign sample: its file's seed_spawn_key)")
     s.add_argument("--stress", default=None, metavar="S11,S22,S12",
                    help="imposed stress, compression positive (default isotropic 1,1,0; in 3-D six numbers "
                         "S11,S22,S33,S23,S13,S12, default 1,1,1,0,0,0)")
@@ -360,9 +376,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="solver (default auto; clarabel: the reference of --stiffness)")
     s.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
     s.add_argument("--option", action="append", metavar="KEY=VALUE", help="solver option, repeatable (e.g. xi=1/h)")
-    s.add_argument("--progress", dest="progress", action="store_true", default=None, help="force a progress bar")
-    s.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
-    s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    _add_progress_json_arguments(s)
     s.add_argument("--out", metavar="FILE.h5", help="write the full solution as HDF5")
     s.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(func=cmd_solve)
@@ -370,16 +384,7 @@ def make_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("path", help="every rearrangement along a path of loads",
                        description="Trace the exact equilibrium along σ(t) = (1 − t) FROM + t TO, t in [0, 1]: the "
                                    "breakpoints where contacts open and close, and the strain on each interval.")
-    q.add_argument("--bc", choices=["periodic", "walls", "pressure"], default="periodic", help="boundary condition (default periodic)")
-    g = q.add_mutually_exclusive_group()
-    g.add_argument("--size", metavar="NXxNY", help="periodic cell (bc periodic) or rectangular block, e.g. 40x46 (default 40x40)")
-    g.add_argument("--hexagon", metavar="P", type=int, help="hexagon with P discs per edge")
-    g.add_argument("--fcc", metavar="NXxNYxNZ", help="FCC spheres: periodic cell (bc periodic) or block")
-    q.add_argument("--alpha", type=float, default=None, help="disorder: δ uniform in [0, alpha] (default 0.01)")
-    d = q.add_mutually_exclusive_group()
-    d.add_argument("--seed", type=int, default=None, help="seed of the δ draw (default 0)")
-    d.add_argument("--delta", metavar="FILE", help="δ from a .npy or text file, one value per disc")
-    q.add_argument("--spawn-key", default=None, metavar="W0,W1,...", help=argparse.SUPPRESS)
+    _add_lattice_sample_arguments(q)
     q.add_argument("--from", dest="start", default=None, metavar="S11,S22,S12", required=True,
                    help="the load at t = 0 (six numbers in 3-D)")
     q.add_argument("--to", dest="end", default=None, metavar="S11,S22,S12", required=True,
@@ -387,9 +392,7 @@ def make_parser() -> argparse.ArgumentParser:
     q.add_argument("--method", default="auto", choices=available_methods(), help="solver of the cold start at t = 0 (default auto)")
     q.add_argument("--tol", type=float, default=1e-8, help="certificate tolerance (default 1e-8)")
     q.add_argument("--option", action="append", metavar="KEY=VALUE", help="option of the cold solve, repeatable")
-    q.add_argument("--progress", dest="progress", action="store_true", default=None, help="force a progress bar")
-    q.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
-    q.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    _add_progress_json_arguments(q)
     q.add_argument("--out", metavar="FILE.h5", help="write the path as HDF5 (the forces at each breakpoint)")
     q.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
     q.set_defaults(func=cmd_path)
