@@ -22,6 +22,19 @@ TAIL_BOOTSTRAP_MIN_SAMPLES = 4
 LAYER_WIDTHS = (0.0, 2.0, 5.0, 10.0)
 
 
+def _pooled(bcs: list, agree: dict, cut) -> list:
+    """The BCs whose forces are pooled: the periodic cells, and each bounded BC whose interior beyond ``cut``
+    agrees with them (χ²/bin ≤ :data:`TAIL_AGREEMENT`); every BC when there are no periodic cells."""
+    if "periodic" not in bcs:
+        return list(bcs)
+    out = ["periodic"]
+    for bc in ("walls", "pressure"):
+        at_cut = [r for r in agree.get(bc, ()) if r.width == cut]
+        if at_cut and at_cut[0].chi2_per_bin <= TAIL_AGREEMENT:
+            out.append(bc)
+    return out
+
+
 def force_distribution(samples: dict, boundary_layer: float, sizes: dict | None = None) -> ForceDistribution:
     """Fig. 3: p(f) of the active forces (units of aP) with a boundary layer of ``boundary_layer`` a cut.
 
@@ -57,11 +70,7 @@ def force_distribution(samples: dict, boundary_layer: float, sizes: dict | None 
             chi, nb = fo.density_distance(fo.force_density(sel, bins=bins, range=rng), per_d)
             rows.append(LayerAgreement(w, int(sel.size), chi, nb, float(sel.mean())))
         agree[bc] = tuple(rows)
-    pooled_bcs = ["periodic"] if "periodic" in per_bc else list(per_bc)
-    for bc in ("walls", "pressure"):
-        at_cut = [r for r in agree.get(bc, ()) if r.width == cut]
-        if "periodic" in per_bc and at_cut and at_cut[0].chi2_per_bin <= TAIL_AGREEMENT:
-            pooled_bcs.append(bc)
+    pooled_bcs = _pooled(list(per_bc), agree, cut)
     poolf = np.concatenate([per_bc[bc] for bc in pooled_bcs])
     return ForceDistribution(fo.force_density(allf, bins=bins, range=rng), dens_bc, agree,
                              fo.force_density(poolf, bins=bins, range=rng), tuple(pooled_bcs), poolf,
@@ -127,11 +136,7 @@ def binned_force_distribution(binned: dict, boundary_layer: float, edges, sizes:
             chi, nb = fo.density_distance(fo.density_from_counts(c, edges, n), per_d)
             rows.append(LayerAgreement(w, int(n), chi, nb, sf / n))
         agree[bc] = tuple(rows)
-    pooled_bcs = ["periodic"] if "periodic" in binned else list(binned)
-    for bc in ("walls", "pressure"):
-        at_cut = [r for r in agree.get(bc, ()) if r.width == cut]
-        if "periodic" in binned and at_cut and at_cut[0].chi2_per_bin <= TAIL_AGREEMENT:
-            pooled_bcs.append(bc)
+    pooled_bcs = _pooled(list(binned), agree, cut)
     allc = np.sum([total(bc, cut)[0] for bc in binned], axis=0)
     alln = sum(total(bc, cut)[1] for bc in binned)
     poolc = np.sum([total(bc, cut)[0] for bc in pooled_bcs], axis=0)
