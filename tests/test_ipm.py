@@ -326,6 +326,29 @@ def test_auto_falls_back_to_highs_and_says_so(highs_solutions):
     agree(ref, sol)
 
 
+def test_auto_above_the_highs_size_retries_ipm_conservatively(highs_solutions):
+    """Above AUTO_EXACT_FALLBACK_MAX_CONTACTS "auto" does not call HiGHS (hours at 10⁶ discs): it retries ipm with
+    IPMSettings.conservative(), which lifts the failed solve's 2-iteration cap to 120."""
+    ref = highs_solutions["periodic-30x30", 1]
+    failed = fc.solve(ref.problem, method="ipm", max_iter=2, progress=False)
+    assert not failed.success
+    sol = fc.solvers.rescue(ref.problem, failed, options={"max_iter": 2, "progress": False}, highs_max_contacts=0)
+    assert sol.success and sol.exact and sol.method == "ipm"
+    assert sol.message.startswith("auto: ipm not certified") and "fell back to ipm with conservative settings" in sol.message
+    assert sol.solve_seconds > failed.solve_seconds
+    agree(ref, sol)
+    # a first answer that is already better is kept, and the message says the retry did no better
+    same = fc.solvers.rescue(ref.problem, sol, options={"max_iter": 2, "progress": False}, highs_max_contacts=0)
+    assert same.force is sol.force and "did no better" in same.message
+
+
+def test_conservative_settings_drop_the_shortcuts():
+    s = fc.solvers.IPMSettings(max_iter=30, threads=1).conservative()
+    assert s.max_iter == 120 and s.threads == 1 and s.history_sets == 8 and s.after_fail_iterations == 20
+    for dim in (2, 3):
+        assert s.single_from(dim) > 10 ** 12 and s.reduce_from(dim) > 10 ** 12
+
+
 # --------------------------------------------------------------------------- load sweeps
 
 

@@ -61,9 +61,11 @@ AUTO_FALLBACK = "highs-ds"
 #: Below this many contacts "auto" goes straight to AUTO_FALLBACK, which is faster there (the two cross near
 #: 600–1000 contacts; docs/benchmarks.md, "solve.auto_ipm_min_contacts").
 AUTO_IPM_MIN_CONTACTS = 1000
-#: "auto" also falls back when ipm's answer is certified but not exact (``Solution.exact`` False: its own
-#: iterate, or least-squares forces of a set that carries the load only to the tolerance), up to this many
-#: contacts: HiGHS takes minutes above (docs/benchmarks.md); beyond, the answer is returned as it is, marked.
+#: "auto" falls back to HiGHS when ipm's answer is not certified, or certified but not exact (``Solution.exact``
+#: False: its own iterate, or least-squares forces of a set that carries the load only to the tolerance), up to
+#: this many contacts: HiGHS takes minutes above and hours at 10⁶ discs (docs/benchmarks.md). Beyond, "auto"
+#: retries ipm with :meth:`IPMSettings.conservative` (a cost of the same order as the first solve) and returns
+#: the better of the two answers, marked.
 AUTO_EXACT_FALLBACK_MAX_CONTACTS = 100_000
 
 
@@ -116,9 +118,9 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
     ----------
     problem : Problem (from :func:`forcechain.assemble`).
     method : one of :func:`available_methods`; ``"auto"`` is the fastest exact method: "ipm"
-        (HiGHS below AUTO_IPM_MIN_CONTACTS contacts), falling back to HiGHS dual simplex when
-        the ipm certificate fails, or (up to AUTO_EXACT_FALLBACK_MAX_CONTACTS contacts) when its answer is
-        certified but not exact (the message says so).
+        (HiGHS below AUTO_IPM_MIN_CONTACTS contacts); when ipm's answer is not certified exact, :func:`rescue`
+        tries HiGHS dual simplex (up to AUTO_EXACT_FALLBACK_MAX_CONTACTS contacts) or, above, ipm with
+        conservative settings, and keeps the better answer (the message says so).
     tol : tolerance of every relative certificate residual.
     settings : the method's frozen settings (:class:`IPMSettings`, :class:`HighsSettings`,
         :class:`ViscousSettings`); None: the defaults.
@@ -144,16 +146,37 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
     if reports and progress is not None:
         options = {**options, "progress": progress}
     sol = func(problem, tol=tol, settings=settings, **options)
-    if method == "auto" and name != AUTO_FALLBACK and not sol.success:
-        fb = METHODS[AUTO_FALLBACK][0](problem, tol=tol)
-        return dataclasses.replace(
-            fb, message=f"auto: {name} not certified ({sol.message}); fell back to {AUTO_FALLBACK}: {fb.message}",
-            solve_seconds=sol.solve_seconds + fb.solve_seconds)
-    if (method == "auto" and name != AUTO_FALLBACK and not sol.exact
-            and problem.n_contacts <= AUTO_EXACT_FALLBACK_MAX_CONTACTS):
-        fb = METHODS[AUTO_FALLBACK][0](problem, tol=tol)
-        if fb.success and fb.exact:
-            return dataclasses.replace(
-                fb, message=f"auto: {name} certified but not exact ({sol.message}); fell back to {AUTO_FALLBACK}: "
-                            f"{fb.message}", solve_seconds=sol.solve_seconds + fb.solve_seconds)
+    if method == "auto" and name != AUTO_FALLBACK and not (sol.success and sol.exact):
+        return rescue(problem, sol, tol=tol, settings=settings, options=options)
     return sol
+
+
+def _rank(sol) -> tuple[bool, bool]:
+    return bool(sol.success), bool(sol.success and sol.exact)
+
+
+def rescue(problem, first, *, tol: float = CERTIFICATE_TOL, settings=None, options=None,
+           highs_max_contacts: int = AUTO_EXACT_FALLBACK_MAX_CONTACTS):
+    """What "auto" does after ipm's answer ``first`` is not certified exact: HiGHS dual simplex up to
+    ``highs_max_contacts`` contacts, above them ipm again with ``settings.conservative()`` (``options`` are the
+    IPMSettings fields the first solve was given). Returns the better answer (certified over not, exact over
+    not; ``first`` on a tie), its message saying what was tried, its ``solve_seconds`` the sum of both."""
+    options = dict(options or {})
+    if problem.n_contacts <= highs_max_contacts:
+        what = AUTO_FALLBACK
+        second = METHODS[AUTO_FALLBACK][0](problem, tol=tol)
+    else:
+        from .settings import with_options
+        what = "ipm with conservative settings"
+        progress = options.pop("progress", None)
+        safe = with_options(settings or IPMSettings(), options, "ipm").conservative()
+        second = METHODS["ipm"][0](problem, tol=tol, settings=safe, progress=progress)
+    seconds = first.solve_seconds + second.solve_seconds
+    done = "certified but not exact" if first.success else "not certified"
+    if _rank(second) > _rank(first):
+        return dataclasses.replace(second, solve_seconds=seconds,
+                                   message=f"auto: {first.method} {done} ({first.message}); fell back to {what}: "
+                                           f"{second.message}")
+    return dataclasses.replace(first, solve_seconds=seconds,
+                               message=f"auto: {first.method} {done} ({first.message}); {what} did no better "
+                                       f"({second.message})")

@@ -291,6 +291,17 @@ class IPMSettings:
     face: FaceSettings = field(default_factory=FaceSettings)
     pardiso: PardisoSettings = field(default_factory=PardisoSettings)
 
+    def conservative(self) -> "IPMSettings":
+        """These settings without the shortcuts that trade robustness for speed: the retry of ``method="auto"``
+        where a failed solve is too large for HiGHS. The whole normal matrix in double precision at every
+        iteration (no single-precision preconditioner, no reduced matrices), at least 120 iterations, 20 more after
+        the first failed set, and the last 8 sets kept to retry (docs/benchmarks.md, "Robustness across loads")."""
+        never = 2 ** 62
+        return dataclasses.replace(
+            self, single_min_unknowns=never, single_min_unknowns_3d=never, reduce_min_unknowns=never,
+            reduce_min_unknowns_3d=never, max_iter=max(self.max_iter, 120),
+            after_fail_iterations=max(self.after_fail_iterations, 20), history_sets=max(self.history_sets, 8))
+
     def reduce_from(self, dimension: int) -> int:
         """The unknowns from which reduced normal matrices are used in ``dimension``."""
         return self.reduce_min_unknowns_3d if dimension == 3 else self.reduce_min_unknowns
