@@ -6,9 +6,10 @@ hexagons of P discs per edge under (1, 1, 0) and (1, 0.5, 0). α = 0.01, seed 1 
 runs in its own subprocess, so that its peak memory (max RSS) is its own; ``--method`` (default ``auto``) is
 the front door's.
 
-Printed: a Markdown table with the case, n, seconds, iterations, peak RSS, status, ``exact``,
-``forces_unique``, ``n_self_stresses``, ``strain_unique`` and the certificate's worst residual; a case that is
-not certified exact is marked. Seconds compare within one run only.
+Printed: a Markdown table with the case, n, seconds, iterations, peak RSS, the method that answered ("rescued"
+when ``auto``'s fall-back did), status, ``exact``, ``forces_unique``, ``n_self_stresses``, ``strain_unique``, the
+widest component of ``strain_range`` in units of α (None: not computed) and the certificate's worst residual; a
+case that is not certified exact is marked. Seconds compare within one run only.
 
     python benchmarks/bench_robustness.py --periodic 316 --hexagons 183              # the 10⁵-disc rows
     python benchmarks/bench_robustness.py --periodic 1000 --hexagons 578 --timeout 1200   # the 10⁶-disc rows
@@ -61,6 +62,9 @@ def _one(bc, size, stress, method, seed):
                       "status": sol.status, "exact": bool(sol.exact), "forces_unique": sol.forces_unique,
                       "n_self_stresses": sol.n_self_stresses, "strain_unique": sol.strain_unique,
                       "worst": float(sol.certificate.worst), "method": sol.method,
+                      "rescued": sol.message.startswith("auto:"),
+                      "strain_width": (None if sol.strain_range is None else
+                                       float((sol.strain_range[:, 1] - sol.strain_range[:, 0]).max() / 0.01)),
                       "rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}))
 
 
@@ -77,8 +81,9 @@ def main(argv=None):
         bc, size, st = args.one
         _one(bc, size, tuple(float(v) for v in st.split(",")), args.method, args.seed)
         return 0
-    print("| case | n | s | it | GB | status | exact | forces_unique | n_ss | strain_unique | worst |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| case | n | s | it | GB | method | status | exact | forces_unique | n_ss | strain_unique | "
+          "strain range / α | worst |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     bad = 0
     for bc, size, st in cases(args.periodic, args.hexagons):
         label = f"{bc} {size} σ = {st}"
@@ -89,14 +94,16 @@ def main(argv=None):
             rec = json.loads(out.stdout.strip().splitlines()[-1])
         except (subprocess.TimeoutExpired, IndexError, json.JSONDecodeError) as exc:
             bad += 1
-            print(f"| {label} | | | | | **not finished** ({type(exc).__name__}) | | | | | |", flush=True)
+            print(f"| {label} | | | | | | **not finished** ({type(exc).__name__}) | | | | | | |", flush=True)
             continue
         ok = rec["status"] == "optimal" and rec["exact"]
         bad += not ok
         mark = "" if ok else " **not certified exact**"
-        print(f"| {label} | {rec['n']} | {rec['seconds']:.1f} | {rec['iterations']} | {rec['rss_gb']:.2f} | "
+        route = rec["method"] + (" (rescued)" if rec["rescued"] else "")
+        width = "—" if rec["strain_unique"] else ("None" if rec["strain_width"] is None else f"{rec['strain_width']:.2e}")
+        print(f"| {label} | {rec['n']} | {rec['seconds']:.1f} | {rec['iterations']} | {rec['rss_gb']:.2f} | {route} | "
               f"{rec['status']}{mark} | {rec['exact']} | {rec['forces_unique']} | {rec['n_self_stresses']} | "
-              f"{rec['strain_unique']} | {rec['worst']:.1e} |", flush=True)
+              f"{rec['strain_unique']} | {width} | {rec['worst']:.1e} |", flush=True)
     return 1 if bad else 0
 
 
