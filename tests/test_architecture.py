@@ -8,7 +8,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "forcechain"
 _CORE = {"errors", "version", "provenance", "published", "mechanics", "lines", "boundary", "lattice", "packing",
          "packing_io", "problem", "certificate", "solution", "elastic"}
 _SOLVERS = {"solvers", "solvers.settings", "solvers.linalg", "solvers.exact", "solvers.finish", "solvers.highs",
-            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.elastic", "solvers.path"}
+            "solvers.ipm", "solvers.viscous", "solvers.sweep", "solvers.elastic", "solvers.path", "solvers.sensitivity"}
 _METHOD = {"errors", "version", "certificate", "solution", "solvers.settings", "solvers.linalg", "solvers.exact",
            "solvers.finish"}
 
@@ -30,8 +30,9 @@ ALLOWED = {
     "solvers.elastic": _METHOD | {"elastic", "problem", "solvers.ipm"},
     "solvers.sweep": _METHOD | {"problem", "published", "solvers", "solvers.highs", "solvers.ipm", "solvers.path"},
     "solvers.path": _METHOD | {"mechanics", "problem", "solvers"},
+    "solvers.sensitivity": _METHOD | {"mechanics"},
     "solvers": {"errors", "certificate", "solvers.settings", "solvers.highs", "solvers.ipm", "solvers.viscous",
-                "solvers.elastic"},
+                "solvers.elastic", "solvers.sensitivity"},
     "io": _CORE,
     "analysis": _CORE | {"io"} | _SOLVERS,
     "campaign": _CORE | {"io", "analysis"} | _SOLVERS,

@@ -38,6 +38,8 @@ class Solution:
     strain_range : (3, 2) [min, max] of each component of ``strain`` over the optimal face (equal bounds where
         unique), None when not computed.
     uniqueness : how the four were decided, or why not (docs/theory.md, "When the answer is not unique").
+    strain_pending : (n_v,) bool, the components whose range the front door computes by re-solves
+        (:mod:`forcechain.solvers.sensitivity`) after a method returns; None once it has (or where nothing is).
     """
 
     problem: object
@@ -58,6 +60,7 @@ class Solution:
     strain_unique: bool | None = None
     strain_range: np.ndarray | None = None
     uniqueness: str = "not decided"
+    strain_pending: np.ndarray | None = None
 
     @property
     def success(self) -> bool:

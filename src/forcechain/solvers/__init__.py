@@ -147,8 +147,35 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
         options = {**options, "progress": progress}
     sol = func(problem, tol=tol, settings=settings, **options)
     if method == "auto" and name != AUTO_FALLBACK and not (sol.success and sol.exact):
-        return rescue(problem, sol, tol=tol, settings=settings, options=options)
+        sol = rescue(problem, sol, tol=tol, settings=settings, options=options)
+    if sol.strain_pending is not None:
+        sol = _strain_by_resolves(problem, sol, name, tol=tol, settings=settings, options=options, progress=progress)
     return sol
+
+
+def _strain_by_resolves(problem, sol, name, *, tol, settings, options, progress):
+    """``sol`` with the range of the strain components its face left pending computed by re-solves of the
+    problem with the load moved along each gradient (:mod:`.sensitivity`), by the method that solved it (ipm
+    for the viscous dynamics, or HiGHS below AUTO_IPM_MIN_CONTACTS contacts), its settings but for
+    ``face.examine`` off."""
+    from .sensitivity import strain_by_resolves
+    from .settings import with_options
+    kind = METHODS[name][1]
+    own = with_options(settings or kind(), {k: v for k, v in options.items() if k != "progress"}, name)
+    inner = sol.method if sol.method in METHODS and sol.method != "viscous" else (
+        DEFAULT_METHOD if problem.n_contacts >= AUTO_IPM_MIN_CONTACTS else AUTO_FALLBACK)
+    func, inner_kind, reports = METHODS[inner]
+    base = own if isinstance(own, inner_kind) else inner_kind()
+    quiet = dataclasses.replace(base, face=dataclasses.replace(own.face, examine=False))
+    kw = {"progress": progress} if reports and progress is not None else {}
+
+    def resolve(moved, start):
+        # the interior point starts from the optimum (f̃, U*) of the unmoved face load (the same G and h0): 8–11
+        # iterations instead of 12–14 on a periodic 50×58 cell
+        warm = {"start": start} if inner == "ipm" else {}
+        return func(moved, tol=tol, settings=quiet, **kw, **warm)
+
+    return strain_by_resolves(problem, sol, resolve, own.face)
 
 
 def _rank(sol) -> tuple[bool, bool]:

@@ -80,7 +80,7 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
     def solution(a, f, U_, status, message, cert, uq: Uniqueness, is_exact: bool):
         return Solution(problem, f, U_, a, method, status, message, cert, time.perf_counter() - t0, iterations,
                         version, trajectory, is_exact, uq.forces_unique, uq.n_self_stresses, uq.strain_unique,
-                        uq.strain_range, uq.note)
+                        uq.strain_range, uq.note, uq.strain_pending)
 
     def exact_solution(a, f, U_, how):
         """(Solution or None, certificate) of an exact solve's answer, its closed contacts without force left
@@ -103,6 +103,9 @@ def finish(problem, *, force, U, method: str, version: str, what: str, t0: float
                     cert, not_examined("not decided: the forces are the least-squares forces of a set that does not "
                                        "carry the load exactly, not an exact solve"), False))
             return None, cert
+        if face is not None and not face.examine:
+            return solution(a, f, U_, "optimal", f"{what}; {how}{left}; certified", cert,
+                            not_examined("not examined (FaceSettings.examine False)"), True), cert
         report("examining the optimal face")
         ex = examine(problem, f, U_, a, exact=exact, proved=proved, settings=face, pardiso=exact.pardiso)
         if ex is None:

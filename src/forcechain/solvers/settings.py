@@ -23,6 +23,9 @@ import numpy as np
 from ..certificate import CERTIFICATE_TOL
 from ..errors import InputError
 
+#: How FaceSettings.range_method computes a strain component's range over the optimal face.
+RANGE_METHODS = ("auto", "region", "resolve")
+
 #: Accepted ξ laws of the viscous dynamics → exponent p of ξ(h) = η a (a/h)^p.
 XI_LAWS = {"1/h": 1.0, "1/h^1.5": 1.5, "1/h^2": 2.0}
 
@@ -173,15 +176,39 @@ class FaceSettings:
     range_unique_rtol: float = 1e-7
     #: Without MKL PARDISO the self-stresses of a face are counted by a dense SVD up to this many entries of G_C.
     dense_max_entries: int = 4_000_000
+    #: How the range of a strain component that is not unique is computed: "auto" (the region LPs up to
+    #: range_max_discs, where they are cheaper; above, re-solves of the problem with its load moved along the
+    #: component's gradient), "region" (the LPs only), "resolve" (the re-solves only; docs/theory.md, "When the
+    #: answer is not unique").
+    range_method: str = "auto"
+    #: The re-solves run up to this many discs, two solves per free component (a periodic cell's ε12: +2 solves;
+    #: measured 0.7–0.9 s a re-solve against 1.1–1.3 s for the solve at 50×58–112×112; at 10⁶ discs a solve
+    #: takes ~10 min, so they are left off there: strain_range None, with this field named).
+    resolve_max_discs: int = 300_000
+    #: The face's load F̃ (uniform forces on the support) moves by δ c with |δ c|∞ = resolve_step |F̃|∞ (c the
+    #: component's gradient); where the answer leaves the optimal face, δ is divided by 10, at most resolve_rounds
+    #: solves for each end (1e-3 left the face of a pressure hexagon p = 58, 1e-4 to 1e-6 did not).
+    resolve_step: float = 1e-4
+    resolve_rounds: int = 4
+    #: False: the optimal face is not examined (forces_unique, strain_unique … None): the re-solves' inner
+    #: solves, which need only their U.
+    examine: bool = True
 
     def __post_init__(self):
+        if self.range_method not in RANGE_METHODS:
+            raise InputError(f"range_method = {self.range_method!r} is unknown: use one of "
+                             f"{', '.join(repr(m) for m in RANGE_METHODS)}")
+        if not isinstance(self.examine, bool):
+            raise InputError(f"examine = {self.examine!r} must be True or False")
+        _number("resolve_step", self.resolve_step, 0.0, 1e-4, open_low=True, high=1e-2)
         for name, ex in (("closed_rtol", 1e-9), ("rowspace_rtol", 1e-8), ("equilibrium_rtol", 1e-9),
                          ("range_rtol", 1e-6), ("range_unique_rtol", 1e-7)):
             _number(name, getattr(self, name), 0.0, ex, open_low=True)
         for name, ex in (("extension_max_columns", 128), ("fresh_max_unknowns", 300_000), ("least_norm_max_contacts", 20_000),
                          ("face_lp_max_contacts", 20_000), ("range_rounds", 40), ("range_max_discs", 2_000),
-                         ("dense_max_entries", 4_000_000)):
+                         ("dense_max_entries", 4_000_000), ("resolve_max_discs", 300_000)):
             _integer(name, getattr(self, name), 0, ex)
+        _integer("resolve_rounds", self.resolve_rounds, 1, 4)
 
 
 @dataclass(frozen=True)

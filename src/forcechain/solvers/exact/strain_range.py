@@ -35,8 +35,9 @@ __all__ = ["strain_ranges"]
 
 
 def strain_ranges(problem, U, support, in_range, free, *, settings: FaceSettings | None = None):
-    """``(ranges (n_v, 2) or None, note)``: [min, max] of each component of the strain over the dual face of the
-    support ``support`` (N,) bool; components not ``free`` (unique) get ``[ε, ε]``.
+    """``(ranges (n_v, 2) or None, note, oversize)``: [min, max] of each component of the strain over the dual
+    face of the support ``support`` (N,) bool; components not ``free`` (unique) get ``[ε, ε]``; ``oversize``:
+    None because the region would exceed ``FaceSettings.range_max_discs``.
 
     ``in_range(V)`` returns, for the columns of V (m, r), ``(|what of W v the rows of W G_B do not span|,
     |W v|)`` (W the strain-column weights). One LP, warm-started from its last basis, serves every component
@@ -56,17 +57,17 @@ def strain_ranges(problem, U, support, in_range, free, *, settings: FaceSettings
         everyone[np.argmax(everyone)] = False
         if int(everyone.sum()) > st.range_max_discs:
             return None, (f"the range of a strain degree of freedom needs an LP over the whole sample, more than "
-                          f"FaceSettings.range_max_discs = {st.range_max_discs} particles")
+                          f"FaceSettings.range_max_discs = {st.range_max_discs} particles"), True
         lp.grow(everyone)
     notes = []
     for j in np.nonzero(free)[0]:
         got = lp.range_of(j, in_range, st)
-        if isinstance(got, str):
-            return None, got
+        if isinstance(got, tuple) and isinstance(got[0], str):
+            return None, got[0], got[1]
         (lo, hi), rounds = got
         out[j] = strain[j] + np.array([lo, hi])
         notes.append(f"{strain_names(problem.dimension)[j]} over {hi - lo:.3g} ({rounds} LP(s))")
-    return out, "; ".join(notes) + f"; the LPs' region: {int(lp.region.sum())} disc(s)"
+    return out, "; ".join(notes) + f"; the LPs' region: {int(lp.region.sum())} disc(s)", False
 
 
 
@@ -181,7 +182,7 @@ class _RegionLP:
         self._add_rows(np.nonzero(touch)[0])
 
     def range_of(self, j, in_range, st: FaceSettings):
-        """((min, max) of the change of strain j, LPs solved), or a reason (str)."""
+        """((min, max) of the change of strain j, LPs solved), or (a reason, oversize: the region's limit hit)."""
         p = self.p
         n = p.disc_dof.shape[0]
         self.grow(self.movable & (np.abs(self.cdisc[j]).max(axis=1) > 0))
@@ -192,10 +193,10 @@ class _RegionLP:
                 total += 1
                 if self.region.sum() > st.range_max_discs:
                     return (f"the range of {self.names[j]} needs an LP over more than FaceSettings.range_max_discs = "
-                            f"{st.range_max_discs} discs")
+                            f"{st.range_max_discs} discs"), True
                 got = self._solve(j, sign)
                 if isinstance(got, str):
-                    return got
+                    return got, False
                 value, y = got
                 r = self.grad[:, j] - p.G[self.rows].T @ y
                 rel = in_range(r)[0][0] / max(ref, 1e-300) if np.any(r) else 0.0
@@ -216,10 +217,11 @@ class _RegionLP:
                 grow &= self.movable & ~self.region
                 if not grow.any():
                     return (f"the range of {self.names[j]} is not exact after {total} LP(s) and its region cannot grow "
-                            f"(relative residual {rel:.2g})")
+                            f"(relative residual {rel:.2g})"), False
                 self.grow(grow)
             else:
-                return f"the range of {self.names[j]} is not exact after FaceSettings.range_rounds = {st.range_rounds} rounds"
+                return (f"the range of {self.names[j]} is not exact after FaceSettings.range_rounds = {st.range_rounds} "
+                        "rounds"), False
         return (min(ends), max(ends)), total
 
     def _solve(self, j, sign):

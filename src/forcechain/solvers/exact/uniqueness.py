@@ -13,7 +13,10 @@ C its closed contacts, every optimal force field lies on the face ``{f ≥ 0 : G
 * **Strain.** Component j is unique when its gradient (:func:`forcechain.solution.strain_gradient`) lies in
   the row space of G_B, B the support of the forces (then every U of the dual face gives it), which three
   solves with the same factor answer; otherwise its range over the face is computed by
-  :func:`~.strain_range.strain_ranges`.
+  :func:`~.strain_range.strain_ranges` (LPs on a region of discs), or, where that region is larger than
+  ``FaceSettings.range_max_discs`` (or ``range_method`` is "resolve"), left to the front door's re-solves
+  (:mod:`forcechain.solvers.sensitivity`): ``strain_pending`` names the components, the note ends in
+  :data:`PENDING`.
 """
 from __future__ import annotations
 
@@ -26,19 +29,24 @@ from ..settings import FaceSettings, PardisoSettings
 from .face import Stiffness, least_norm_forces
 from .strain_range import strain_ranges
 
-__all__ = ["Uniqueness", "Examined", "examine", "not_examined"]
+__all__ = ["Uniqueness", "Examined", "examine", "not_examined", "PENDING"]
+
+#: How the last part of a note begins when the strain's range is left to the front door's re-solves.
+PENDING = "strain range pending"
 
 @dataclass(frozen=True)
 class Uniqueness:
     """What :func:`examine` decided: ``forces_unique`` and ``strain_unique`` (True, False, or None: not decided,
     ``note`` says why), ``n_self_stresses`` (None: not counted), ``strain_range`` ((n_v, 2) [min, max] per
-    component of ``Solution.strain``, or None: not computed), ``note`` (how each was decided)."""
+    component of ``Solution.strain``, or None: not computed), ``note`` (how each was decided),
+    ``strain_pending`` ((n_v,) bool: the components whose range the front door's re-solves compute, or None)."""
 
     forces_unique: bool | None
     n_self_stresses: int | None
     strain_unique: bool | None
     strain_range: np.ndarray | None
     note: str
+    strain_pending: np.ndarray | None = None
 
 
 def not_examined(reason: str) -> Uniqueness:
@@ -94,8 +102,8 @@ def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSet
         if unique:
             row = exact.bordered_solve(idx, fresh=problem.n_dof <= st.fresh_max_unknowns)
             strain = _strain(problem, U, active, row, None, st, maximal=True)
-            return Examined(force, U, active, Uniqueness(True, 0, *strain[:2], f"forces unique ({how}); {strain[2]}"),
-                            False, "")
+            return Examined(force, U, active, Uniqueness(True, 0, *strain[:2], f"forces unique ({how}); {strain[2]}",
+                                                         strain[3]), False, "")
         if unique is None:
             return Examined(force, U, active, Uniqueness(None, 0, None, None, f"forces not decided: {how}"), False, "")
     # the face is not a point, or the set was not proved: the least-norm forces on the face of C
@@ -124,12 +132,12 @@ def examine(problem, force, U, active, *, exact, proved: bool, settings: FaceSet
             # the face is the exact solve's point: keep it as it is (its own factor serves the strain test)
             row = exact.bordered_solve(idx, fresh=problem.n_dof <= st.fresh_max_unknowns)
             strain = _strain(problem, U, active, row, None, st, maximal=True)
-            return Examined(force, U, active, Uniqueness(True, 0, strain[0], strain[1], f"{fnote}; {strain[2]}"),
-                            False, "")
+            return Examined(force, U, active, Uniqueness(True, 0, strain[0], strain[1], f"{fnote}; {strain[2]}",
+                                                         strain[3]), False, "")
         strain = _strain(problem, U_ln, support, None, stiff, st, maximal=unique is True)
         how = f"the forces of least norm on the optimal face of the {int(closed.sum())} closed contacts ({msg})"
         return Examined(np.where(support, f_ln, 0.0), U_ln, support,
-                        Uniqueness(unique, n_ss, strain[0], strain[1], f"{fnote}; {strain[2]}"), True, how)
+                        Uniqueness(unique, n_ss, strain[0], strain[1], f"{fnote}; {strain[2]}", strain[3]), True, how)
     finally:
         if stiff is not None:
             stiff.free()
@@ -209,17 +217,17 @@ def _face_is_a_point(problem, closed, support, st: FaceSettings, pardiso=None):
 
 
 def _strain(problem, U, support, row, stiff, st: FaceSettings, *, maximal: bool = False):
-    """(strain_unique, strain_range, note) on the face of the support ``support``, through the bordered solve
-    ``row`` or the stiffness ``stiff`` (else a stiffness of its own). ``maximal``: the support is the optimal
-    face's largest (the forces are unique), so a gradient outside its row space is a strain that is not unique
-    even where its range is not computed."""
+    """(strain_unique, strain_range, note, pending) on the face of the support ``support``, through the bordered
+    solve ``row`` or the stiffness ``stiff`` (else a stiffness of its own). ``maximal``: the support is the
+    optimal face's largest (the forces are unique), so a gradient outside its row space is a strain that is not
+    unique even where its range is not computed. ``pending``: the components left to the re-solves, or None."""
     grad = strain_gradient(problem)
     names = strain_names(problem.dimension)
     S = np.nonzero(support)[0]
     if grad is None:
         if row is not None:
             row[2]()
-        return None, None, "strain not decided (a network without direction labels has no strain of eq. 7)"
+        return None, None, "strain not decided (a network without direction labels has no strain of eq. 7)", None
     own = None
     if row is None and stiff is None:
         # no bordered factor of the support at hand (the contact-space route solved it): its stiffness, below
@@ -227,11 +235,11 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings, *, maximal: bool 
         if problem.n_dof > st.fresh_max_unknowns:
             return None, None, (f"strain not decided: no factor of the active set at hand, and a factorisation of "
                                 f"{problem.n_dof} unknowns is above FaceSettings.fresh_max_unknowns = "
-                                f"{st.fresh_max_unknowns}")
+                                f"{st.fresh_max_unknowns}"), None
         own = stiff = Stiffness(problem, S, settings=st)
         if not stiff.available:
             own.free()
-            return None, None, f"strain not decided (no factorisation of the active set: {stiff.how})"
+            return None, None, f"strain not decided (no factorisation of the active set: {stiff.how})", None
     if stiff is not None:
         in_range = stiff.row_space_residuals
     else:
@@ -243,25 +251,32 @@ def _strain(problem, U, support, row, stiff, st: FaceSettings, *, maximal: bool 
         strain = grad.T @ U
         if unique.all():
             rng = np.column_stack([strain, strain])
-            return True, rng, "strain unique (its gradient is in the row space of the active set)"
+            return True, rng, "strain unique (its gradient is in the row space of the active set)", None
         # the dual face is {U : G U ≤ h0, G_B U = h0_B} for the support B of any optimal forces, so the LPs are
         # exact on it; a component whose gradient is not in the row space of a support that is not the face's
         # largest may still be unique: its range then has no width
-        rng, note = strain_ranges(problem, U, support, in_range, ~unique, settings=st)
+        free = ", ".join(c for c, u in zip(names, unique) if not u)
+        if st.range_method == "resolve":
+            rng, note, oversize = None, "FaceSettings.range_method = 'resolve'", True
+        else:
+            rng, note, oversize = strain_ranges(problem, U, support, in_range, ~unique, settings=st)
+        if rng is None and oversize and st.range_method != "region":
+            # left to the front door, which re-solves the problem with the load moved along each gradient
+            return (False if maximal else None), None, (f"{PENDING} ({free} outside the row space of the active "
+                                                        f"set, the region LPs not used: {note})"), ~unique
         if rng is None:
             if maximal:
-                free = ", ".join(c for c, u in zip(names, unique) if not u)
-                return False, None, f"strain not unique ({free} free on the face; its range not computed: {note})"
-            return None, None, f"strain not decided ({note})"
+                return False, None, f"strain not unique ({free} free on the face; its range not computed: {note})", None
+            return None, None, f"strain not decided ({note})", None
         width = rng[:, 1] - rng[:, 0]
         scale = problem.gap_scale / problem.length_scale  # a typical strain (ᾱ/2 on the lattice)
         wide = width > st.range_unique_rtol * scale
         if not wide.any():
             return True, np.column_stack([strain, strain]), (
                 "strain unique (the range over the optimal face of the components outside the row space of the "
-                f"active set is below FaceSettings.range_unique_rtol: {note})")
+                f"active set is below FaceSettings.range_unique_rtol: {note})"), None
         free = ", ".join(c for c, u in zip(names, wide) if u)
-        return False, rng, f"strain not unique ({free} free on the face: {note})"
+        return False, rng, f"strain not unique ({free} free on the face: {note})", None
     finally:
         if row is not None:
             row[2]()
