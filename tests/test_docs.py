@@ -142,6 +142,8 @@ SETTINGS = {
              "update_block_floats",
     "repair": "carried_rtol exact_rtol progress stalls stall_min_contacts first_take chain_max_length",
     "pardiso": "parallel_min_unknowns two_level_min_unknowns pad_rhs",
+    "face": "closed_rtol least_norm_max_contacts range_max_discs range_unique_rtol range_method resolve_max_discs "
+            "resolve_step resolve_rounds examine",
 }
 _BENCH_POINTER = re.compile(r'docs/benchmarks\.md,(?:\s|#)*\\?"([^"\\\n]+)\\?"')
 
@@ -149,7 +151,7 @@ _BENCH_POINTER = re.compile(r'docs/benchmarks\.md,(?:\s|#)*\\?"([^"\\\n]+)\\?"')
 def _settings_classes():
     from forcechain.solvers import settings as S
     return {"ipm": S.IPMSettings, "sweep": S.SweepSettings, "exact": S.ExactSettings, "repair": S.RepairSettings,
-            "pardiso": S.PardisoSettings, "viscous": S.ViscousSettings}
+            "pardiso": S.PardisoSettings, "viscous": S.ViscousSettings, "face": S.FaceSettings}
 
 
 def test_benchmarks_page_has_an_entry_per_setting_and_pointers_into_it_resolve():

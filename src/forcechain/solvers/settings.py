@@ -181,9 +181,9 @@ class FaceSettings:
     #: component's gradient), "region" (the LPs only), "resolve" (the re-solves only; docs/theory.md, "When the
     #: answer is not unique").
     range_method: str = "auto"
-    #: The re-solves run up to this many discs, two solves per free component (a periodic cell's ε12: +2 solves;
-    #: measured 0.7–0.9 s a re-solve against 1.1–1.3 s for the solve at 50×58–112×112; at 10⁶ discs a solve
-    #: takes ~10 min, so they are left off there: strain_range None, with this field named).
+    #: The re-solves run up to this many discs, two solves per free component (a periodic cell's ε12: +2 solves),
+    #: each 0.3–1.2 times the solve (measured from 10³ to 10⁵ discs); at 10⁶ discs a solve takes ~10 min, so they
+    #: are off there by default: strain_range None, with this field named.
     resolve_max_discs: int = 300_000
     #: The face's load F̃ (uniform forces on the support) moves by δ c with |δ c|∞ = resolve_step |F̃|∞ (c the
     #: component's gradient); where the answer leaves the optimal face, δ is divided by 10, at most resolve_rounds
