@@ -95,8 +95,8 @@ def strain_by_resolves(problem, sol, resolve, settings: FaceSettings | None = No
     and ``strain_unique``, ``strain_range``, ``uniqueness`` and ``solve_seconds`` (their time added) to match.
 
     ``resolve(problem', start)`` solves ``problem'`` (the face's load moved along a gradient) by the method that
-    solved ``sol``, without examining its face; ``start`` = (f̃, U*), the optimum of the unmoved face load. Above ``FaceSettings.resolve_max_discs`` discs nothing is solved: the
-    range stays None, the note naming the field. Two solves per pending component where the first δ is within
+    solved ``sol``, without examining its face; ``start`` = (f̃, U*), the optimum of the unmoved face load. Above
+    ``FaceSettings.resolve_max_discs`` discs nothing is solved: the range stays None, the note naming the field. Two solves per pending component where the first δ is within
     the value function's first piece; each failure divides δ by 10, at most ``resolve_rounds`` solves an end."""
     st = settings or FaceSettings()
     pending = np.asarray(sol.strain_pending, dtype=bool)
