@@ -181,10 +181,10 @@ class FaceSettings:
     #: component's gradient), "region" (the LPs only), "resolve" (the re-solves only; docs/theory.md, "When the
     #: answer is not unique").
     range_method: str = "auto"
-    #: The re-solves run up to this many discs, two solves per free component (a periodic cell's ε12: +2 solves),
-    #: each 0.3–1.2 times the solve (measured from 10³ to 10⁵ discs); at 10⁶ discs a solve takes ~10 min, so they
-    #: are off there by default: strain_range None, with this field named.
-    resolve_max_discs: int = 300_000
+    #: The re-solves run up to this many discs, two solves per free component (a periodic cell's ε12: +2 solves, a
+    #: pressure hexagon's three components: +6), each 0.3–1.2 times the solve (measured from 10³ to 10⁵ discs): at
+    #: most ~25 s more at 10⁴ discs; above, strain_range None with this field named (raise it to pay for the range).
+    resolve_max_discs: int = 10_000
     #: The face's load F̃ (uniform forces on the support) moves by δ c with |δ c|∞ = resolve_step |F̃|∞ (c the
     #: component's gradient); where the answer leaves the optimal face, δ is divided by 10, at most resolve_rounds
     #: solves for each end (1e-3 left the face of a pressure hexagon p = 58, 1e-4 to 1e-6 did not).
@@ -206,7 +206,7 @@ class FaceSettings:
             _number(name, getattr(self, name), 0.0, ex, open_low=True)
         for name, ex in (("extension_max_columns", 128), ("fresh_max_unknowns", 300_000), ("least_norm_max_contacts", 20_000),
                          ("face_lp_max_contacts", 20_000), ("range_rounds", 40), ("range_max_discs", 2_000),
-                         ("dense_max_entries", 4_000_000), ("resolve_max_discs", 300_000)):
+                         ("dense_max_entries", 4_000_000), ("resolve_max_discs", 10_000)):
             _integer(name, getattr(self, name), 0, ex)
         _integer("resolve_rounds", self.resolve_rounds, 1, 4)
 
