@@ -28,14 +28,15 @@ import time
 RATIOS = (0.361, 0.5, 1.0, 3.0, 10.0)
 
 
-def cases(periodic, hexagons):
+def cases(periodic, hexagons, ratios=RATIOS, shear=True):
     out = []
     for nx in periodic:
         ny = int(round(nx * 2 / math.sqrt(3)))
         ny += ny % 2
-        for r in RATIOS:
+        for r in ratios:
             out.append(("periodic", f"{nx}x{ny}", (r, 1.0, 0.0) if r >= 1 else (1.0, 1.0 / r, 0.0)))
-        out.append(("periodic", f"{nx}x{ny}", (1.0, 1.0, 0.5)))
+        if shear:
+            out.append(("periodic", f"{nx}x{ny}", (1.0, 1.0, 0.5)))
     for p in hexagons:
         for bc in ("walls", "pressure"):
             for st in ((1.0, 1.0, 0.0), (1.0, 0.5, 0.0)):
@@ -72,6 +73,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periodic", type=int, nargs="*", default=[316], metavar="NX")
     ap.add_argument("--hexagons", type=int, nargs="*", default=[183], metavar="P")
+    ap.add_argument("--ratios", type=float, nargs="*", default=list(RATIOS), metavar="R",
+                    help="the periodic cells' σ11/σ22 (default 0.361 0.5 1 3 10)")
+    ap.add_argument("--no-shear", action="store_true", help="leave out the periodic cells' sheared load (1, 1, 0.5)")
     ap.add_argument("--method", default="auto")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds a case may take (default 1800)")
@@ -85,7 +89,7 @@ def main(argv=None):
           "strain range / α | worst |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     bad = 0
-    for bc, size, st in cases(args.periodic, args.hexagons):
+    for bc, size, st in cases(args.periodic, args.hexagons, args.ratios, not args.no_shear):
         label = f"{bc} {size} σ = {st}"
         cmd = [sys.executable, __file__, "--one", bc, size, ",".join(map(repr, st)), "--method", args.method,
                "--seed", str(args.seed)]
