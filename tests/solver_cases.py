@@ -47,3 +47,23 @@ def flower(p, ref):
             members = np.append(nb, i)
             return np.isin(ci, members) & np.isin(cj, members)
     raise AssertionError("no interior disc with six loaded neighbours")
+
+
+def face_lp_range(problem, sol, j):
+    """[min, max] of strain component j over the dual optimal face {U : G U ≤ h0, G_B U = h0_B} (B the
+    support of sol's forces), by scipy's linprog on the whole face (units: h_s for U)."""
+    from scipy.optimize import linprog
+
+    from forcechain.solution import strain_gradient
+    hs = problem.gap_scale
+    c = strain_gradient(problem)[:, j]
+    gap = (problem.h0 - problem.G @ sol.U) / hs
+    B = sol.active
+    A = problem.G.tocsr()
+    ends = []
+    for sign in (1.0, -1.0):
+        res = linprog(-sign * c, A_ub=A[~B], b_ub=gap[~B], A_eq=A[B], b_eq=np.zeros(int(B.sum())),
+                      bounds=(None, None), method="highs-ds")
+        assert res.status == 0, res.message
+        ends.append(float(c @ sol.U + c @ res.x * hs))
+    return sorted(ends)

@@ -8,33 +8,16 @@ import json
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 import forcechain as fc
 from forcechain.solution import strain_gradient
 from forcechain.solvers import FaceSettings
 from forcechain.solvers.sensitivity import face_load, perturbed_problem
+from solver_cases import face_lp_range
 
 pytestmark = pytest.mark.filterwarnings("ignore::forcechain.SmallCellWarning")
 
 ALPHA = 0.01  # the samples' default disorder
-
-
-def _face_range(problem, sol, j):
-    """[min, max] of strain component j over {U : G U ≤ h0, G_B U = h0_B} (B the support of sol's forces) by
-    scipy's linprog on the whole problem (U in units of h_s, relative to sol.U)."""
-    hs = problem.gap_scale
-    c = strain_gradient(problem)[:, j]
-    gap = (problem.h0 - problem.G @ sol.U) / hs
-    B = sol.active
-    A = problem.G.tocsr()
-    ends = []
-    for sign in (1.0, -1.0):
-        res = linprog(-sign * c, A_ub=A[~B], b_ub=gap[~B], A_eq=A[B], b_eq=np.zeros(int(B.sum())),
-                      bounds=(None, None), method="highs-ds")
-        assert res.status == 0, res.message
-        ends.append(float(c @ sol.U + c @ res.x * hs))
-    return sorted(ends)
 
 
 def _both(problem, method="ipm"):
@@ -88,7 +71,7 @@ def test_above_range_max_discs_the_range_comes_from_resolves_and_matches_linprog
     rng = np.asarray(s.strain_range)
     assert np.all(rng[:, 0] <= s.strain) and np.all(s.strain <= rng[:, 1])
     assert rng[0, 0] == rng[0, 1] and rng[1, 0] == rng[1, 1] and rng[2, 1] - rng[2, 0] > 1e-3 * ALPHA
-    np.testing.assert_allclose(rng[2], _face_range(p, s, 2), rtol=0, atol=1e-9 * ALPHA)
+    np.testing.assert_allclose(rng[2], face_lp_range(p, s, 2), rtol=0, atol=1e-9 * ALPHA)
 
 
 def test_the_cli_shows_the_range_above_range_max_discs(periodic_50x58, capsys):

@@ -12,10 +12,9 @@ import json
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 import forcechain as fc
-from forcechain.solution import strain_gradient
+from solver_cases import face_lp_range
 
 pytestmark = pytest.mark.filterwarnings("ignore::forcechain.SmallCellWarning")
 
@@ -38,23 +37,6 @@ def two_valued():
     # seed 3 of the two-valued draw: one self-stress on the least-norm support, ε12 free over 7.2e-4
     p = fc.assemble(fc.periodic_cell(NX, NY, delta=_two_valued(3)), "periodic", (1.5, 0.5, 0.0))
     return p, {m: fc.solve(p, method=m, progress=False) for m in ("ipm", "highs")}
-
-
-def _face_lp_range(problem, sol, j):
-    """[min, max] of strain component j over the dual optimal face {U : G U ≤ h0, G_B U = h0_B} (B the
-    support of sol's forces), by scipy's linprog on the whole face (units: h_s for U)."""
-    hs = problem.gap_scale
-    c = strain_gradient(problem)[:, j]
-    gap = (problem.h0 - problem.G @ sol.U) / hs
-    B = sol.active
-    A = problem.G.tocsr()
-    ends = []
-    for sign in (1.0, -1.0):
-        res = linprog(-sign * c, A_ub=A[~B], b_ub=gap[~B], A_eq=A[B], b_eq=np.zeros(int(B.sum())),
-                      bounds=(None, None), method="highs-ds")
-        assert res.status == 0, res.message
-        ends.append(float(c @ sol.U + c @ res.x * hs))
-    return sorted(ends)
 
 
 def _assert_least_norm(problem, sol):
@@ -99,7 +81,7 @@ def test_two_valued_delta_forces_and_strain_are_not_unique(two_valued):
         assert rng.shape == (3, 2)
         assert rng[0, 0] == rng[0, 1] == s.strain[0] and rng[1, 0] == rng[1, 1] == s.strain[1]
         assert rng[2, 0] <= s.strain[2] <= rng[2, 1] and rng[2, 1] - rng[2, 0] > 1e-2 * 0.01
-        np.testing.assert_allclose(rng[2], _face_lp_range(p, s, 2), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rng[2], face_lp_range(p, s, 2), rtol=0, atol=1e-12)
     np.testing.assert_allclose(sols["ipm"].force, sols["highs"].force, rtol=0, atol=1e-9 * p.force_scale)
     np.testing.assert_allclose(sols["ipm"].strain_range, sols["highs"].strain_range, rtol=0, atol=1e-12)
 
@@ -114,7 +96,7 @@ def test_continuous_delta_forces_and_strain_are_unique(method):
     np.testing.assert_array_equal(np.asarray(s.strain_range), np.column_stack([s.strain, s.strain]))
     assert np.linalg.matrix_rank(p.G[s.active].toarray()) == s.n_active
     for j in range(3):
-        np.testing.assert_allclose(_face_lp_range(p, s, j), [s.strain[j]] * 2, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(face_lp_range(p, s, j), [s.strain[j]] * 2, rtol=0, atol=1e-12)
 
 
 def test_continuous_delta_a_strain_without_conjugate_stress_ranges_over_the_face():
@@ -126,7 +108,7 @@ def test_continuous_delta_a_strain_without_conjugate_stress_ranges_over_the_face
     assert s.strain_unique is False
     rng = np.asarray(s.strain_range)
     for j in range(3):
-        np.testing.assert_allclose(rng[j], _face_lp_range(p, s, j), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rng[j], face_lp_range(p, s, j), rtol=0, atol=1e-12)
     assert rng[0, 0] == rng[0, 1] and rng[1, 0] == rng[1, 1] and rng[2, 1] - rng[2, 0] > 1e-2 * 0.01
 
 
@@ -140,7 +122,7 @@ def test_pressure_strain_range_matches_an_independent_lp_on_the_face(seed):
     assert s.strain_unique is False
     rng = np.asarray(s.strain_range)
     for j in range(3):
-        lo, hi = _face_lp_range(p, s, j)
+        lo, hi = face_lp_range(p, s, j)
         np.testing.assert_allclose(rng[j], [lo, hi], rtol=0, atol=1e-12)
         assert lo <= s.strain[j] <= hi
     assert (rng[:, 1] - rng[:, 0]).max() > 1e-4 * 0.01
