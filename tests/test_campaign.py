@@ -521,3 +521,18 @@ def test_fcc_and_packing_files_join_a_campaign_with_the_stresses_of_their_dimens
 def test_bad_3d_and_packing_spec_values_are_refused(change, match):
     with pytest.raises(InputError, match=match):
         load_spec({**SPEC, **change})
+
+
+def test_campaigns_leave_out_the_strains_re_solves_unless_the_spec_asks():
+    """A pressure hexagon's strain is not unique. With the region LPs off (range_max_discs = 0) a solve's range
+    comes from re-solves; a campaign row leaves them out (None, strain_unique still recorded), and
+    [options.face] resolve_max_discs brings them back."""
+    d = {**SPEC, "bc": ["pressure"], "periodic": [], "rectangle": [], "hexagon": [12], "stress": [[1, 1, 0]],
+         "samples": 1, "options": {"face": {"range_max_discs": 0}}}
+    plain = run_task(expand_tasks(load_spec(d))[0])
+    asked = run_task(expand_tasks(load_spec({**d, "options": {"face": {"range_max_discs": 0,
+                                                                        "resolve_max_discs": 10_000}}}))[0])
+    assert plain["ok"] and asked["ok"]
+    assert plain["row"]["strain_unique"] is False and plain["row"]["eps11_min"] is None
+    row = asked["row"]
+    assert row["strain_unique"] is False and row["eps11_min"] < row["eps11"] < row["eps11_max"]

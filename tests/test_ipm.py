@@ -314,6 +314,9 @@ def test_auto_uses_highs_on_tiny_problems():
     p = fc.assemble(fc.hexagon(5, seed=1), "pressure")
     assert p.n_contacts < fc.solvers.AUTO_IPM_MIN_CONTACTS
     assert fc.solve(p).method == "highs-ds"
+    # face settings alone (campaigns pass them) keep it there; other ipm options send it to ipm
+    assert fc.solve(p, face={"resolve_max_discs": 0}).method == "highs-ds"
+    assert fc.solve(p, max_iter=80, progress=False).method == "ipm"
 
 
 def test_auto_falls_back_to_highs_and_says_so(highs_solutions):

@@ -196,6 +196,11 @@ def run_task(task: Task) -> dict:
             problem = assemble(sample, task.bc, task.stress, stiffness=kappa if math.isfinite(kappa) else None)
             opts = options_dict(task.options)
             opts.setdefault("progress", False)  # no per-solve bars inside the workers: the campaign has its own
+            if not problem.elastic:
+                # no re-solves for the strain's range unless the spec asks (options.face.resolve_max_discs): they
+                # cost 2–6 solves a sample (docs/benchmarks.md, "face.resolve_max_discs"), which a campaign of
+                # thousands of samples pays in hours; strain_unique is recorded all the same
+                opts["face"] = {"resolve_max_discs": 0, **dict(opts.get("face") or {})}
             sol = solve(problem, method=task.method, tol=task.tol, **opts)
         except Exception as exc:  # noqa: BLE001 - recorded, the campaign goes on
             err = exc

@@ -131,7 +131,9 @@ def solve(problem, method: str = "auto", *, tol: float = CERTIFICATE_TOL, settin
     if getattr(problem, "elastic", False):
         return _solve_elastic(problem, method, tol=tol, settings=settings, progress=progress, **options)
     name = DEFAULT_METHOD if method == "auto" else method
-    if method == "auto" and not options and settings is None and problem.n_contacts < AUTO_IPM_MIN_CONTACTS:
+    # face settings alone (every method has them) do not make "auto" leave HiGHS on a small problem
+    if (method == "auto" and set(options) <= {"face"} and settings is None
+            and problem.n_contacts < AUTO_IPM_MIN_CONTACTS):
         name = AUTO_FALLBACK
     if name in ELASTIC_ONLY:
         raise InputError(f"method {name!r} solves elastic contacts only: assemble the problem with stiffness=κ, "
