@@ -32,7 +32,6 @@ def _problem(cell, seed):
 
 
 def run_single(kind, cell, seed, args):
-    import scipy
     import forcechain as fc
     p = _problem(cell, seed)
     out = {"kind": kind, "seed": seed, "n": int(p.sample.n_discs), "N": int(p.n_contacts)}
@@ -42,13 +41,9 @@ def run_single(kind, cell, seed, args):
         out.update(seconds=time.perf_counter() - t, ok=bool(sol.success and sol.exact), iterations=int(sol.iterations),
                    work=float(sol.work), version=sol.solver_version)
     else:
-        from scipy.optimize import linprog
-        hs, fs = p.gap_scale, p.force_scale
-        t = time.perf_counter()
-        res = linprog(p.h0 / hs, A_eq=p.G.T.tocsr(), b_eq=p.F / fs, bounds=(0, None), method=args.linprog_method,
-                      options={"time_limit": float(args.time_limit)})
-        out.update(seconds=time.perf_counter() - t, ok=bool(res.status == 0), iterations=int(getattr(res, "nit", 0)),
-                   work=float(res.fun * hs * fs) if res.status == 0 else float("nan"), version=f"scipy {scipy.__version__}")
+        from bench_solvers import linprog_p2  # this script's directory is on sys.path
+        out.update(linprog_p2(p, args.linprog_method, args.time_limit))
+        out.setdefault("work", float("nan"))
     return out
 
 

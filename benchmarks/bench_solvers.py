@@ -49,6 +49,22 @@ def _peak_gb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # Linux: kB
 
 
+def linprog_p2(p, method, time_limit):
+    """scipy's ``linprog(method=method)`` on the scaled P2 of problem ``p`` (gaps by h_s, forces by f_s), timed:
+    a dict of seconds, ok, iterations, message, version and (when optimal) the work h0·f."""
+    import scipy
+    from scipy.optimize import linprog
+    hs, fs = p.gap_scale, p.force_scale
+    t = time.perf_counter()
+    res = linprog(p.h0 / hs, A_eq=p.G.T.tocsr(), b_eq=p.F / fs, bounds=(0, None), method=method,
+                  options={"time_limit": float(time_limit)})
+    out = {"seconds": time.perf_counter() - t, "ok": bool(res.status == 0), "iterations": int(getattr(res, "nit", 0)),
+           "message": res.message, "version": f"scipy {scipy.__version__}"}
+    if res.status == 0:
+        out["work"] = float(res.fun * hs * fs)
+    return out
+
+
 def run_single(kind, nx, args):
     """One measurement in this process; returns a dict (printed as JSON by the child)."""
     import numpy as np
@@ -64,16 +80,7 @@ def run_single(kind, nx, args):
         if args.save_active:
             np.save(args.save_active, sol.active)
     elif kind == "linprog":
-        import scipy
-        from scipy.optimize import linprog
-        hs, fs = p.gap_scale, p.force_scale
-        t = time.perf_counter()
-        res = linprog(p.h0 / hs, A_eq=p.G.T.tocsr(), b_eq=p.F / fs, bounds=(0, None), method=args.linprog_method,
-                      options={"time_limit": float(args.highs_time_limit)})
-        out.update(seconds=time.perf_counter() - t, ok=bool(res.status == 0), message=res.message,
-                   version=f"scipy {scipy.__version__}")
-        if res.status == 0:
-            out["work"] = float(res.fun * hs * fs)
+        out.update(linprog_p2(p, args.linprog_method, args.highs_time_limit))
     elif kind == "chol":
         import scipy.sparse as sp
         from forcechain.solvers.linalg import symmetric_factor
@@ -141,7 +148,6 @@ def main(argv=None):
         print(json.dumps(run_single(args.single[0], int(args.single[1]), args), default=str))
         return 0
 
-    import statistics
     import tempfile
 
     import forcechain as fc
