@@ -45,6 +45,11 @@ def _integer(name, value, minimum, example):
         raise InputError(f"{name} = {value!r} must be an integer ≥ {minimum}, e.g. {example}")
 
 
+def _boolean(name, value):
+    if not isinstance(value, bool):
+        raise InputError(f"{name} = {value!r} must be True or False")
+
+
 def _number(name, value, low, example, *, open_low=False, high=None, open_high=False, finite=True):
     try:
         v = float(value)
@@ -198,8 +203,7 @@ class FaceSettings:
         if self.range_method not in RANGE_METHODS:
             raise InputError(f"range_method = {self.range_method!r} is unknown: use one of "
                              f"{', '.join(repr(m) for m in RANGE_METHODS)}")
-        if not isinstance(self.examine, bool):
-            raise InputError(f"examine = {self.examine!r} must be True or False")
+        _boolean("examine", self.examine)
         _number("resolve_step", self.resolve_step, 0.0, 1e-4, open_low=True, high=1e-2)
         for name, ex in (("closed_rtol", 1e-9), ("rowspace_rtol", 1e-8), ("equilibrium_rtol", 1e-9),
                          ("range_rtol", 1e-6), ("range_unique_rtol", 1e-7)):
@@ -439,8 +443,7 @@ class PathSettings:
             raise InputError(f"max_columns = {self.max_columns} must be ≥ max_border = {self.max_border}, e.g. "
                              f"{2 * self.max_border}")
         for name in ("center", "keep_states", "drop_forceless"):
-            if not isinstance(getattr(self, name), bool):
-                raise InputError(f"{name} = {getattr(self, name)!r} must be True or False")
+            _boolean(name, getattr(self, name))
 
 
 @dataclass(frozen=True)
