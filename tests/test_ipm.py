@@ -481,3 +481,14 @@ def test_set_missing_a_weak_chain_is_certified_through_its_undecided_contacts():
     sol = fc.solve(p, method="ipm", progress=False).raise_for_status()
     ref = fc.solve(p, method="highs-ds").raise_for_status()
     agree(ref, sol)
+
+
+def test_the_highs_fall_back_keeps_the_face_settings():
+    """auto's HiGHS fall-back examines the face with the face settings the first solve was given: with the region
+    LPs off (range_max_discs = 0) a pressure hexagon's strain range is left to the front door's re-solves."""
+    p = fc.assemble(fc.hexagon(12, seed=1), "pressure")
+    face = {"range_max_discs": 0, "resolve_max_discs": 0}
+    failed = fc.solve(p, method="ipm", max_iter=2, progress=False, face=face)
+    sol = fc.solvers.rescue(p, failed, options={"max_iter": 2, "face": face})
+    assert sol.method == "highs-ds" and sol.success and sol.strain_pending is not None
+    assert fc.solvers.rescue(p, failed, options={"max_iter": 2}).strain_pending is None

@@ -187,13 +187,15 @@ def _rank(sol) -> tuple[bool, bool]:
 def rescue(problem, first, *, tol: float = CERTIFICATE_TOL, settings=None, options=None,
            highs_max_contacts: int = AUTO_EXACT_FALLBACK_MAX_CONTACTS):
     """What "auto" does after ipm's answer ``first`` is not certified exact: HiGHS dual simplex up to
-    ``highs_max_contacts`` contacts, above them ipm again with ``settings.conservative()`` (``options`` are the
-    IPMSettings fields the first solve was given). Returns the better answer (certified over not, exact over
+    ``highs_max_contacts`` contacts (with the first solve's ``face`` option), above them ipm again with
+    ``settings.conservative()`` (``options`` are the IPMSettings fields the first solve was given). Returns the better answer (certified over not, exact over
     not; ``first`` on a tie), its message saying what was tried, its ``solve_seconds`` the sum of both."""
     options = dict(options or {})
     if problem.n_contacts <= highs_max_contacts:
         what = AUTO_FALLBACK
-        second = METHODS[AUTO_FALLBACK][0](problem, tol=tol)
+        # the face settings the first solve was given hold for the fall-back too (every method has them)
+        face = {"face": options["face"]} if "face" in options else {}
+        second = METHODS[AUTO_FALLBACK][0](problem, tol=tol, **face)
     else:
         from .settings import with_options
         what = "ipm with conservative settings"
