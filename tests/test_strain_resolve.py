@@ -94,6 +94,25 @@ def test_above_resolve_max_discs_the_range_is_none_and_the_note_names_the_field(
     assert "FaceSettings.resolve_max_discs = 1000" in s.uniqueness
 
 
+def test_the_pending_note_is_split_at_its_marker_when_both_parts_hold_semicolons(periodic_30x34):
+    """The face code's note is "<forces>; <strain range pending (…)>"; the re-solves keep the forces part whole
+    and the reason the region LPs were not used, whatever "; " either part holds."""
+    import dataclasses
+
+    from forcechain.solvers.exact.uniqueness import PENDING
+    from forcechain.solvers.sensitivity import strain_by_resolves
+
+    s = fc.solve(periodic_30x34, method="ipm", progress=False, face={"range_method": "region"})
+    forces = "forces unique (one; two)"
+    why = "the region LPs not used: over FaceSettings.range_max_discs; and more"
+    fake = dataclasses.replace(s, uniqueness=f"{forces}; {PENDING} (ε12 outside the row space, {why})",
+                               strain_pending=np.array([False, False, True]))
+    out = strain_by_resolves(periodic_30x34, fake, resolve=None, settings=FaceSettings(resolve_max_discs=10))
+    head, _, strain_note = out.uniqueness.partition("; strain not unique (")
+    assert head == forces and strain_note.startswith("ε12 outside the row space of the active set")
+    assert why in strain_note and PENDING not in out.uniqueness and out.strain_range is None
+
+
 def test_the_face_load_has_the_optimal_face_of_the_load_and_moves_as_an_extra_load(periodic_30x34):
     """F̃ = G_Bᵀ (f_s on B): (f̃, U*) is an optimal pair of it at rounding (the same face), and a moved load is an
     extra load on the particles, eq. 3 then checked against F_ε / V on a periodic cell and not under pressure."""

@@ -100,9 +100,10 @@ def strain_by_resolves(problem, sol, resolve, settings: FaceSettings | None = No
     the value function's first piece; each failure divides δ by 10, at most ``resolve_rounds`` solves an end."""
     st = settings or FaceSettings()
     pending = np.asarray(sol.strain_pending, dtype=bool)
-    head, _, tail = sol.uniqueness.rpartition("; ")
-    if not tail.startswith(PENDING):
-        head, tail = sol.uniqueness, ""
+    # the note is "<forces>; <strain>", the strain part starting with PENDING; either part may hold "; " itself
+    note = sol.uniqueness
+    at = 0 if note.startswith(PENDING) else note.find(f"; {PENDING}")
+    head, tail = (note[:at], note[at:].removeprefix("; ")) if at >= 0 else (note, "")
     names = strain_names(problem.dimension)
     free = ", ".join(n for n, p in zip(names, pending) if p)
     key = "the region LPs not used: "
