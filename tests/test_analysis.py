@@ -324,6 +324,22 @@ def test_attenuation_and_boundary_depth_fits():
     assert abs(bfit.offset - 0.39) < 4 * bfit.offset_err
 
 
+def test_boundary_depth_of_a_short_layer_in_a_wide_noisy_profile():
+    """A depth of 5 over a profile 260 wide whose last bins (a hexagon's centre) are few and noisy, with errors
+    alternating 10× row by row: the fit starts from the best length of a grid, not from span/3 and the last bin
+    (which ran off to a negative length on the 300-per-edge hexagons' wall profile)."""
+    rng = np.random.default_rng(3)
+    x = np.arange(600) * SQRT3 / 4
+    sem = np.where(np.arange(600) % 2 == 0, 0.002, 0.02)
+    sem[-40:] = 0.08
+    y = 0.39 - 0.15 * np.exp(-x / 5.0) + sem * rng.standard_normal(600)
+    y[-1] = 0.1
+    fit = fits.exponential_fit(x, y, sem, offset=True)
+    assert abs(fit.length - 5.0) < 4 * math.sqrt(fit.cov[1, 1]) and math.sqrt(fit.cov[1, 1]) < 0.5
+    assert abs(fit.offset - 0.39) < 4 * math.sqrt(fit.cov[2, 2])
+    assert abs(fit.amplitude + 0.15) < 4 * math.sqrt(fit.cov[0, 0])
+
+
 def test_disc_stress_sums_to_the_imposed_stress():
     import forcechain as fc
     with warnings.catch_warnings():

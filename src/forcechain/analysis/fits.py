@@ -215,6 +215,26 @@ class ExponentialFit:
                 "birge": self.birge, "n_points": self.n_points}
 
 
+def _offset_start(x, y, yerr, length_guess):
+    """Start of ``c + A e^{−x/l}``: for each l of a log grid from the smallest step of x to 10× its span (or the
+    given guess alone), (A, c) by weighted linear least squares; the l of least χ². Starting from span/3 with c
+    the value at the largest x, a 300-per-edge hexagon's wall profile (its centre bins noisy, a depth of ~6 of
+    260 a) ran off to l = −10⁶."""
+    w = 1.0 / np.asarray(yerr, dtype=float) if yerr is not None else np.ones_like(y)
+    span = float(np.ptp(x)) or 1.0
+    steps = np.diff(np.unique(x))
+    lo = float(steps.min()) if steps.size else span / 10
+    grid = np.array([length_guess]) if length_guess else np.geomspace(lo, 10 * span, 64)
+    best = None
+    for length in grid:
+        basis = np.column_stack([np.exp(-x / length), np.ones_like(x)])
+        coef, *_ = np.linalg.lstsq(basis * w[:, None], y * w, rcond=None)
+        chi2 = float(np.sum(((basis @ coef - y) * w) ** 2))
+        if best is None or chi2 < best[0]:
+            best = (chi2, float(coef[0]) or 1.0, float(length), float(coef[1]))
+    return best[1], best[2], best[3]
+
+
 def exponential_fit(x, y, yerr=None, *, offset: bool = False, length_guess: float | None = None) -> ExponentialFit:
     """Weighted nonlinear least squares of ``y = [c +] A·exp(−x/l)`` (scipy ``curve_fit``).
 
@@ -226,8 +246,7 @@ def exponential_fit(x, y, yerr=None, *, offset: bool = False, length_guess: floa
     span = float(np.ptp(x)) or 1.0
     l0 = length_guess if length_guess else span / 3
     if offset:
-        c0 = float(y[np.argmax(x)])
-        a0 = float(y[np.argmin(x)] - c0) or 1.0
+        a0, l0, c0 = _offset_start(x, y, yerr, length_guess)
         f = lambda t, A, L, C: C + A * np.exp(-t / L)  # noqa: E731
         p0 = (a0, l0, c0)
     else:
