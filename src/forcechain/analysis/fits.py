@@ -217,9 +217,9 @@ class ExponentialFit:
 
 def _offset_start(x, y, yerr, length_guess):
     """Start of ``c + A e^{−x/l}``: for each l of a log grid from the smallest step of x to 10× its span (or the
-    given guess alone), (A, c) by weighted linear least squares; the l of least χ². Starting from span/3 with c
-    the value at the largest x, a 300-per-edge hexagon's wall profile (its centre bins noisy, a depth of ~6 of
-    260 a) ran off to l = −10⁶."""
+    given guess alone), (A, c) by weighted linear least squares; the l of least χ². A profile much wider than its
+    decay length, with few, noisy points at its far end (a large hexagon's wall profile: a depth of ~5 a over
+    260 a), leads a start from span/3 and the last point to a negative length."""
     w = 1.0 / np.asarray(yerr, dtype=float) if yerr is not None else np.ones_like(y)
     span = float(np.ptp(x)) or 1.0
     steps = np.diff(np.unique(x))
