@@ -3,9 +3,7 @@
 For each seed, the periodic NX×NY cell (isotropic load, α = 0.01) is solved by ``forcechain.solve(method="ipm")``
 (certified) and by ``scipy.optimize.linprog(method="highs-ipm")`` on the same scaled P2 (scipy's fastest method on
 these LPs; ``--linprog-method highs`` for the dual simplex), each in its own subprocess and alternated seed by seed,
-so that the load of a shared machine falls on both alike. Each subprocess first solves a 20×22 cell by the same
-method, untimed, so that neither time holds the one-off costs of a fresh process (imports, MKL's and PARDISO's
-first calls: ~1.7 s of a cold ``ipm`` solve of 112×112); ``--cold`` leaves the warm-up out. Printed: a Markdown table per seed (seconds, iterations,
+so that the load of a shared machine falls on both alike. Printed: a Markdown table per seed (seconds, iterations,
 the ratio) and the median ratio with its spread (min–max and the quartiles). Ratios compare numbers measured in
 this run only.
 
@@ -35,13 +33,6 @@ def _problem(cell, seed):
 
 def run_single(kind, cell, seed, args):
     import forcechain as fc
-    if not args.cold:  # the one-off costs of a fresh process, on a cell too small to matter
-        warm = _problem("20x22", seed)
-        if kind == "ipm":
-            fc.solve(warm, method="ipm", progress=False)
-        else:
-            from bench_solvers import linprog_p2
-            linprog_p2(warm, args.linprog_method, args.time_limit)
     p = _problem(cell, seed)
     out = {"kind": kind, "seed": seed, "n": int(p.sample.n_discs), "N": int(p.n_contacts)}
     if kind == "ipm":
@@ -58,7 +49,7 @@ def run_single(kind, cell, seed, args):
 
 def child(kind, seed, args):
     cmd = [sys.executable, os.path.abspath(__file__), "--single", kind, str(seed), "--cell", args.cell,
-           "--linprog-method", args.linprog_method, "--time-limit", str(args.time_limit)] + (["--cold"] if args.cold else [])
+           "--linprog-method", args.linprog_method, "--time-limit", str(args.time_limit)]
     r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if r.returncode != 0:
         err = (r.stderr or "").strip()
@@ -74,7 +65,6 @@ def main(argv=None):
     ap.add_argument("--linprog-method", choices=["highs", "highs-ds", "highs-ipm"], default="highs-ipm")
     ap.add_argument("--time-limit", type=float, default=1200.0, help="linprog's time limit in seconds")
     ap.add_argument("--json", help="also write the raw measurements to this file")
-    ap.add_argument("--cold", action="store_true", help="time each method's first solve in its fresh process")
     ap.add_argument("--single", nargs=2, metavar=("KIND", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.single:
@@ -82,8 +72,7 @@ def main(argv=None):
         return 0
     import forcechain as fc
     print(f"# forcechain {fc.__version__}, python {platform.python_version()}, {os.cpu_count()} cores; "
-          f"periodic {args.cell}, isotropic, α = 0.01; baseline linprog(method={args.linprog_method!r}); "
-          f"{'cold' if args.cold else 'after an untimed 20x22 solve'}", flush=True)
+          f"periodic {args.cell}, isotropic, α = 0.01; baseline linprog(method={args.linprog_method!r})", flush=True)
     rows = []
     for seed in args.seeds:
         ipm, lp = child("ipm", seed, args), child("linprog", seed, args)
