@@ -243,13 +243,12 @@ def exponential_fit(x, y, yerr=None, *, offset: bool = False, length_guess: floa
     or the data do not decay (no positive length).
     """
     x, y, yerr = _check_xy(x, y, yerr, 3 + int(offset))
-    span = float(np.ptp(x)) or 1.0
-    l0 = length_guess if length_guess else span / 3
     if offset:
         a0, l0, c0 = _offset_start(x, y, yerr, length_guess)
         f = lambda t, A, L, C: C + A * np.exp(-t / L)  # noqa: E731
         p0 = (a0, l0, c0)
     else:
+        l0 = length_guess if length_guess else (float(np.ptp(x)) or 1.0) / 3
         pos = y > 0
         if pos.sum() >= 2:
             lf = np.polyfit(x[pos], np.log(y[pos]), 1)
