@@ -188,8 +188,9 @@ def rescue(problem, first, *, tol: float = CERTIFICATE_TOL, settings=None, optio
            highs_max_contacts: int = AUTO_EXACT_FALLBACK_MAX_CONTACTS):
     """What "auto" does after ipm's answer ``first`` is not certified exact: HiGHS dual simplex up to
     ``highs_max_contacts`` contacts (with the first solve's ``face`` option), above them ipm again with
-    ``settings.conservative()`` (``options`` are the IPMSettings fields the first solve was given). Returns the better answer (certified over not, exact over
-    not; ``first`` on a tie), its message saying what was tried, its ``solve_seconds`` the sum of both."""
+    ``settings.conservative()`` (``options`` are the IPMSettings fields the first solve was given). Returns the
+    better answer (certified over not, exact over not; ``first`` on a tie), its message saying what was tried, its
+    ``solve_seconds`` the sum of both."""
     options = dict(options or {})
     if problem.n_contacts <= highs_max_contacts:
         what = AUTO_FALLBACK
